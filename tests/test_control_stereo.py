@@ -119,3 +119,24 @@ def test_triangulation_marks_missing_points_nan():
     uv = np.array([[100.0, 100.0], [np.nan, np.nan]])
     P_est, Z_l, _ = stereo_depths(uv, uv, K_CAM, K_CAM, left, right)
     assert np.isfinite(P_est[0]).all() and np.isnan(P_est[1]).all() and np.isnan(Z_l[1])
+
+
+def test_gain_matrix_sets_mode_rates_k_sigma2_over_sigma2_plus_mu2():
+    # θ̇ = −K J_dᵀ J θ with K = k (J_dᵀJ_d + μ²I)⁻¹: mode i decays at k σᵢ² / (σᵢ² + μ²).
+    from vsdemo.control import gain_matrix
+
+    rng = np.random.default_rng(11)
+    U, _, Vt = np.linalg.svd(rng.normal(size=(10, 4)), full_matrices=False)
+    s = np.array([3.0, 1.0, 0.05, 0.01])
+    J = U @ np.diag(s) @ Vt
+    k, mu, t, dt = 10.0, 0.05, 1.0, 1e-4
+    Km = gain_matrix(J, k, mu)
+    assert np.all(np.linalg.eigvalsh(0.5 * (Km + Km.T)) > 0)  # positive definite (eq. 16)
+    law = get_law("transpose-desired")
+    for i in range(4):
+        theta = Vt[i].copy()
+        for _ in range(int(t / dt)):
+            theta += dt * law(J, J, J @ theta, np.zeros(10), Km)
+        rate = k * s[i] ** 2 / (s[i] ** 2 + mu**2)
+        # Forward Euler of ċ = −rate·c is exactly (1 − rate·dt)^N.
+        assert theta @ Vt[i] == pytest.approx((1 - rate * dt) ** int(t / dt), rel=1e-6)

@@ -106,8 +106,12 @@ def twist_transform(R_ab: ArrayLike, p_ab: ArrayLike) -> Array:
     return X
 
 
-def in_view(uv: ArrayLike, width: int, height: int, margin: float = 0.0) -> NDArray[np.bool_]:
-    """Which pixels (n, 2) lie inside the image, at least ``margin`` pixels from the border."""
+def in_view(
+    uv: ArrayLike, width: int, height: int, margin: float | ArrayLike = 0.0
+) -> NDArray[np.bool_]:
+    """Which pixels (n, 2) lie inside the image, at least ``margin`` (scalar or (n,)) pixels from
+    the border."""
+    margin = np.asarray(margin, dtype=float)
     uv = np.atleast_2d(np.asarray(uv, dtype=float))
     ok = np.isfinite(uv).all(axis=1)
     u, v = uv[:, 0], uv[:, 1]

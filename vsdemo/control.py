@@ -4,9 +4,10 @@ Every law has the signature ``law(J, J_d, xi, xi_d, K) -> θ̇`` with J the curr
 Jacobian (eq. 5), J_d = J(θ_d) the one at the desired pose, ξ and ξ_d the feature vectors and
 K a positive gain (scalar or matrix). The error is always ξ − ξ_d.
 
-- ``transpose-desired`` is the paper's law: θ̇ = −K z, z = J_dᵀ(ξ − ξ_d) (eqs. 15–16). Each
-  singular direction of J decays at rate K·σᵢ², so the slowest has time constant
-  1/(K·β_min²): conditioning sets the speed.
+- ``transpose-desired`` is the paper's law: θ̇ = −K z, z = J_dᵀ(ξ − ξ_d) (eqs. 15–16). With a
+  scalar K each singular direction of J decays at rate K·σᵢ², so the slowest has time
+  constant 1/(K·β_min²): conditioning sets the speed. ``gain_matrix`` gives the constant
+  matrix K the loop uses.
 - ``pinv-*`` laws equalise the rates but multiply image noise by up to 1/β_min (eq. 12).
 - ``dls`` is damped least squares: bounded at an exactly singular J.
 
@@ -27,6 +28,9 @@ Law = Callable[..., Array]
 RCOND = 1e-6
 #: Damping of ``dls``, in the units of J's singular values.
 DAMPING = 0.05
+#: μ of ``gain_matrix``: directions of J_d with σ ≫ μ converge at the rate k, those with σ ≪ μ
+#: at k·σ²/μ². Normalised image units per joint unit.
+MU = 0.05
 
 
 def _gain(K: float | ArrayLike, x: Array) -> Array:
@@ -46,6 +50,22 @@ def damped_pinv(J: ArrayLike, damping: float = 0.0, rcond: float = RCOND) -> Arr
     inv = np.zeros_like(s)
     inv[keep] = s[keep] / (s[keep] ** 2 + damping**2)
     return (Vt.T * inv) @ U.T
+
+
+def gain_matrix(J_d: ArrayLike, k: float, mu: float = MU) -> Array:
+    """A constant positive definite K for the transpose laws: K = k (J_dᵀJ_d + μ²I)⁻¹.
+
+    The paper allows any constant positive definite K in θ̇ = −K z (eq. 16). A scalar K cannot
+    work at video rate here: J_d's condition number is in the hundreds, and a K that keeps the
+    fastest direction stable leaves the slowest one frozen. This K gives every direction with
+    σᵢ ≫ μ the rate k, and every direction with σᵢ ≪ μ the rate k·σᵢ²/μ²: the slowest mode
+    still has τ ≈ 1/(K_eff·β_min²) with K_eff = k/μ², which is the paper's point.
+    """
+    J_d = np.asarray(J_d, dtype=float)
+    m = J_d.shape[1]
+    if not np.isfinite(J_d).all():
+        return np.zeros((m, m))
+    return k * np.linalg.inv(J_d.T @ J_d + mu**2 * np.eye(m))
 
 
 def _finite(*arrays: ArrayLike) -> bool:

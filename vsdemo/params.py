@@ -41,9 +41,9 @@ SPECS: dict[str, Spec] = {
     "latency": Spec("one-frame latency", choices=(False, True)),
 }
 
-#: Default gains per law family. The transpose laws' K multiplies J_dᵀ with J in normalised
-#: image units; a pinv law's K is directly its convergence rate in 1/s.
-DEFAULT_GAIN = {"transpose": 8.0, "pinv": 2.0, "dls": 2.0}
+#: Default gains per law family, all in 1/s. For the transpose laws K is the matrix
+#: k·(J_dᵀJ_d + μ²I)⁻¹ (control.gain_matrix) and this is its k; for pinv and dls it is the rate.
+DEFAULT_GAIN = {"transpose": 10.0, "pinv": 2.0, "dls": 2.0}
 
 
 def default_gain(law: str) -> float:
