@@ -91,7 +91,7 @@
             <geom name="obj_flange" type="cylinder" size="0.03 0.008" material="dark"/>
             <!-- Plate bracket, behind the plate (hidden from the cameras). -->
             <geom name="plate_rod" type="box" pos="0.02 0 -0.05" size="0.008 0.015 0.05" material="dark"/>
-            <geom name="plate_arm" type="box" pos="0.06 0 -0.10" size="0.04 0.015 0.008" material="dark"/>
+            <geom name="plate_arm" type="box" pos="0.055 0 -0.10" size="0.035 0.015 0.008" material="dark"/>
             <!-- The plate frame: at the nominal pose x = world -y, y = world +z, z = world -x (toward the
                  camera). Its origin is the plate centre ON THE MARK PLANE: the front faces of the mark
                  discs lie at plate z = 0; the white surface is 0.8 mm behind them. -->
