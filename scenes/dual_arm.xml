@@ -16,7 +16,8 @@
   <asset>
     <material name="plate" rgba="1 1 1 1" specular="0" shininess="0" reflectance="0"/>
     <material name="mark" rgba="0 0 0 1" specular="0" shininess="0" reflectance="0"/>
-    <material name="post" rgba="0.85 0.85 0.85 1" specular="0" shininess="0" reflectance="0"/>
+    <!-- the post glows a little so its grazing-lit flanks never look as dark as a mark -->
+    <material name="post" rgba="0.85 0.85 0.85 1" emission="0.35" specular="0" shininess="0" reflectance="0"/>
     <material name="dark" rgba="0.25 0.26 0.28 1" specular="0" shininess="0" reflectance="0"/>
     <material name="black" rgba="0.05 0.05 0.05 1" specular="0" shininess="0" reflectance="0"/>
     <material name="link" rgba="0.42 0.44 0.48 1" specular="0" shininess="0" reflectance="0"/>

@@ -419,8 +419,14 @@ class Plant:
             for i in order:
                 if not vis[i] or c_cam[i, 2] <= 0.01 or not np.isfinite(offs[i]).all():
                     continue
-                d_cam = world_to_camera(discs_w[i], R_c, p_c)
-                poly = np.round((project(d_cam, self.K) + offs[i]) * scale).astype(np.int32)
+                d_px = project(world_to_camera(discs_w[i], R_c, p_c), self.K)
+                # OpenCV's anti-aliased fill grows a shape by about half a pixel: pull the
+                # outline in by that so the drawn disc keeps its true area
+                rad = d_px - uv_c[i]
+                rad *= np.clip(1.0 - 0.5 / np.maximum(np.linalg.norm(rad, axis=1), 1e-9), 0, 1)[
+                    :, None
+                ]
+                poly = np.round((uv_c[i] + rad + offs[i]) * scale).astype(np.int32)
                 cv2.fillPoly(img, [poly], (0, 0, 0), cv2.LINE_AA, shift)
             out.append(img)
         return out[0], out[1]
