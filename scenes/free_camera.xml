@@ -88,24 +88,25 @@
           <geom name="plate_arm" type="box" pos="0.055 0 -0.10" size="0.035 0.015 0.008" material="dark"/>
           <!-- The plate frame: at the nominal pose x = world -y, y = world +z, z = world -x (toward the
                camera). Its origin is the plate centre ON THE MARK PLANE: the front faces of the mark
-               discs lie at plate z = 0; the white surface is 0.8 mm behind them. -->
+               discs lie at plate z = 0; the white surface is 0.2 mm behind them (little proud, so the
+               discs' black rims hardly show at an angle and do not bias the centroids). -->
           <body name="plate" pos="0.1 0 -0.1" quat="0.5 0.5 0.5 0.5" gravcomp="1">
-            <inertial pos="0 0 -0.0033" mass="0.5" diaginertia="0.0028 0.0028 0.0056"/>
+            <inertial pos="0 0 -0.0027" mass="0.5" diaginertia="0.0028 0.0028 0.0056"/>
             <site name="plate" pos="0 0 0" size="0.004" rgba="0 1 0 1" group="5"/>
-            <geom name="plate" type="box" pos="0 0 -0.0033" size="0.13 0.13 0.0025" material="plate"/>
+            <geom name="plate" type="box" pos="0 0 -0.0027" size="0.13 0.13 0.0025" material="plate"/>
             <!-- Marks: the front-face centre of each disc equals vsdemo.marks.plate_marks(n) and its
-                 radius equals mark_radii(n) (computed once, written here). Disc centres are 0.5 mm behind
-                 the face (1 mm thick). Triangle: group 3. Square (shared by the 5-mark plate): group 4.
+                 radius equals mark_radii(n) (computed once, written here). Disc centres are 0.15 mm
+                 behind the face (0.3 mm thick). Triangle: group 3. Square (shared by the 5-mark plate): group 4.
                  Centre mark and its 60 mm post: group 5. -->
-            <geom name="mark3_0" type="cylinder" pos="0.0692820323028 0 -0.0005" size="0.008 0.0005" material="mark" group="3"/>
-            <geom name="mark3_1" type="cylinder" pos="-0.0346410161514 0.06 -0.0005" size="0.0115 0.0005" material="mark" group="3"/>
-            <geom name="mark3_2" type="cylinder" pos="-0.0346410161514 -0.06 -0.0005" size="0.016 0.0005" material="mark" group="3"/>
-            <geom name="mark4_0" type="cylinder" pos="0.06 0.06 -0.0005" size="0.007 0.0005" material="mark" group="4"/>
-            <geom name="mark4_1" type="cylinder" pos="-0.06 0.06 -0.0005" size="0.0095 0.0005" material="mark" group="4"/>
-            <geom name="mark4_2" type="cylinder" pos="-0.06 -0.06 -0.0005" size="0.0155 0.0005" material="mark" group="4"/>
-            <geom name="mark4_3" type="cylinder" pos="0.06 -0.06 -0.0005" size="0.019 0.0005" material="mark" group="4"/>
-            <geom name="mark5_4" type="cylinder" pos="0 0 0.0595" size="0.012 0.0005" material="mark" group="5"/>
-            <geom name="mark5_post" type="cylinder" pos="0 0 0.0291" size="0.004 0.0299" material="post" group="5"/>
+            <geom name="mark3_0" type="cylinder" pos="0.0692820323028 0 -0.00015" size="0.008 0.00015" material="mark" group="3"/>
+            <geom name="mark3_1" type="cylinder" pos="-0.0346410161514 0.06 -0.00015" size="0.0115 0.00015" material="mark" group="3"/>
+            <geom name="mark3_2" type="cylinder" pos="-0.0346410161514 -0.06 -0.00015" size="0.016 0.00015" material="mark" group="3"/>
+            <geom name="mark4_0" type="cylinder" pos="0.06 0.06 -0.00015" size="0.007 0.00015" material="mark" group="4"/>
+            <geom name="mark4_1" type="cylinder" pos="-0.06 0.06 -0.00015" size="0.0095 0.00015" material="mark" group="4"/>
+            <geom name="mark4_2" type="cylinder" pos="-0.06 -0.06 -0.00015" size="0.0155 0.00015" material="mark" group="4"/>
+            <geom name="mark4_3" type="cylinder" pos="0.06 -0.06 -0.00015" size="0.019 0.00015" material="mark" group="4"/>
+            <geom name="mark5_4" type="cylinder" pos="0 0 0.05985" size="0.012 0.00015" material="mark" group="5"/>
+            <geom name="mark5_post" type="cylinder" pos="0 0 0.02975" size="0.004 0.02995" material="post" group="5"/>
           </body>
         </body>
       </body>
@@ -120,7 +121,7 @@
     <position name="cam_ry" joint="cam_ry" kp="150.161" kv="1.50161" ctrlrange="-1.5 1.5"/>
     <position name="cam_rx" joint="cam_rx" kp="340.639" kv="3.40639" ctrlrange="-3.14159265359 3.14159265359"/>
     <position name="obj_z" joint="obj_z" kp="112000" kv="1120" ctrlrange="0 0.15"/>
-    <position name="obj_r" joint="obj_r" kp="1111.02" kv="11.1102" ctrlrange="-3.14159265359 3.14159265359"/>
+    <position name="obj_r" joint="obj_r" kp="1113.35" kv="11.1335" ctrlrange="-3.14159265359 3.14159265359"/>
   </actuator>
   <keyframe>
     <key name="nominal" qpos="0 0 0 0 0 0 0.01 0" ctrl="0 0 0 0 0 0 0.01 0"/>

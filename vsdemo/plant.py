@@ -53,7 +53,7 @@ SCENES_DIR = Path(__file__).resolve().parents[1] / "scenes"
 #: Half the side of the square white plate, metres.
 PLATE_HALF_SIZE = 0.13
 #: The white surface lies this far behind the mark plane (plate frame z = 0 is the marks' faces).
-PLATE_SURFACE_Z = -0.0008
+PLATE_SURFACE_Z = -0.0002
 #: The plate's four corners in the plate frame (x, y on the plate, z toward the camera).
 PLATE_CORNERS = np.array(
     [
