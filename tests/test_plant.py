@@ -100,7 +100,7 @@ def test_velocity_command_is_clamped_and_refs_stay_in_limits(plant):
 def test_vertical_step_raises_plate_120mm(plant):
     plant.reset()
     n = len(plant.cam_idx)
-    c0 = plant.plate_pose()[1]
+    R0, c0 = plant.plate_pose()
     plant.start_motion("vertical-step")
     assert not plant.motion_done
     for _ in range(10):
@@ -110,13 +110,17 @@ def test_vertical_step_raises_plate_120mm(plant):
     for _ in range(40):
         plant.step(np.zeros(n), 0.02)
     assert plant.motion_done
-    dz = plant.plate_pose()[1] - c0
+    R1, c1 = plant.plate_pose()
+    dz = c1 - c0
     assert dz[2] == pytest.approx(0.120, abs=1e-3)
-    np.testing.assert_allclose(dz[:2], 0.0, atol=1e-6)
+    # ... and, as in the paper, the plate turned slightly: -1.8° about the vertical.
+    normal_turn = np.degrees(np.arccos(np.clip(R0[:, 2] @ R1[:, 2], -1, 1)))
+    assert normal_turn == pytest.approx(1.8, abs=0.01) and abs(R1[2, 2] - R0[2, 2]) < 1e-9
     # kinematics agrees with MuJoCo about the moved plate
     np.testing.assert_allclose(plant.kin.plate_pose(plant.q)[1], plant.plate_pose()[1], atol=1e-12)
     with pytest.raises(ValueError, match="range"):
         plant.start_motion("vertical-step")  # a second step would leave the 150 mm stroke
+    plant.start_motion("vertical-step", reverse=True)  # stepping back is fine
     plant.reset()
 
 

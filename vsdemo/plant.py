@@ -74,9 +74,14 @@ MARK_GEOMS = {
 }
 
 #: Scripted plate motions: joint, amplitude, duration of the minimum-jerk profile.
-MOTIONS = {
-    "vertical-step": ("obj_z", 0.120, 0.5),
-    "rotation-step": ("obj_r", np.radians(10.0), 0.5),
+#: Scripted plate motions: joint offsets reached along one minimum-jerk profile of ``dur`` s.
+#: The vertical step is the paper's: +120 mm, and, as there ("the orientation of the object
+#: changed slightly", reference [2.8, 0, -1.8]°), a -1.8° turn of the plate about the
+#: vertical, the part of that change a SCARA object arm can make. It is what excites the
+#: slow direction of J that sets the settle time.
+MOTIONS: dict[str, tuple[tuple[tuple[str, float], ...], float]] = {
+    "vertical-step": ((("obj_z", 0.120), ("obj_r", np.radians(-1.8))), 0.5),
+    "rotation-step": ((("obj_r", np.radians(10.0)),), 0.5),
 }
 
 #: Camera-joint velocity limits by joint type.
@@ -190,7 +195,7 @@ class Plant:
 
         self._ref = np.zeros(m.nq)
         self._ref_vel = np.zeros(m.nq)
-        self._motion: tuple[int, float, float, float, float] | None = None
+        self._motion: tuple[tuple[tuple[int, float, float], ...], float, float] | None = None
         self.motion_kind: str | None = None
         self._renderer: mujoco.Renderer | None = None
         self._render_thread: int | None = None
@@ -236,11 +241,13 @@ class Plant:
         self.data.ctrl[self._act] = self._ref + self._ff * self._ref_vel
 
     # ------------------------------------------------------------------ motion
-    def start_motion(self, kind: str | None, t0: float | None = None) -> None:
+    def start_motion(
+        self, kind: str | None, t0: float | None = None, reverse: bool = False
+    ) -> None:
         """Start a scripted plate motion ("vertical-step", "rotation-step"), or None to stop.
 
-        The step is relative to the current object reference: obj_z +0.120 m, or obj_r
-        +10°, along a minimum-jerk profile of 0.5 s starting at t0 (default: now).
+        The step is relative to the current object reference (see MOTIONS), along a
+        minimum-jerk profile starting at t0 (default: now); ``reverse`` steps back.
         """
         if kind is None:
             self._motion = None
@@ -249,33 +256,38 @@ class Plant:
             return
         if kind not in MOTIONS:
             raise ValueError(f"unknown motion {kind!r}; choose from {sorted(MOTIONS)} or None")
-        joint, amp, dur = MOTIONS[kind]
-        if joint not in self.joint_names:
-            raise ValueError(f"scene {self.scene_path.name} has no joint {joint!r} for {kind}")
-        i = self.joint_names.index(joint)
-        start = float(self._ref[i])
-        if not self.lower[i] - 1e-9 <= start + amp <= self.upper[i] + 1e-9:
-            raise ValueError(
-                f"{kind}: {joint} at {start:.3f} + {amp:.3f} leaves its range "
-                f"[{self.lower[i]:.3f}, {self.upper[i]:.3f}]; reset the plant first"
-            )
-        self._motion = (i, start, amp, dur, self.time if t0 is None else float(t0))
+        offsets, dur = MOTIONS[kind]
+        parts = []
+        for joint, amp in offsets:
+            amp = -amp if reverse else amp
+            if joint not in self.joint_names:
+                raise ValueError(f"scene {self.scene_path.name} has no joint {joint!r} for {kind}")
+            i = self.joint_names.index(joint)
+            start = float(self._ref[i])
+            if not self.lower[i] - 1e-9 <= start + amp <= self.upper[i] + 1e-9:
+                raise ValueError(
+                    f"{kind}: {joint} at {start:.3f} + {amp:.3f} leaves its range "
+                    f"[{self.lower[i]:.3f}, {self.upper[i]:.3f}]; reset the plant first"
+                )
+            parts.append((i, start, amp))
+        self._motion = (tuple(parts), dur, self.time if t0 is None else float(t0))
         self.motion_kind = kind
 
     @property
     def motion_done(self) -> bool:
         if self._motion is None:
             return True
-        _, _, _, dur, t0 = self._motion
+        _, dur, t0 = self._motion
         return self.time >= t0 + dur
 
     def _update_object_ref(self, t: float) -> None:
         if self._motion is None:
             return
-        i, start, amp, dur, t0 = self._motion
-        s, ds = min_jerk((t - t0) / dur)
-        self._ref[i] = start + amp * s
-        self._ref_vel[i] = amp * ds / dur
+        parts, dur, t0 = self._motion
+        tau, dtau = min_jerk((t - t0) / dur)
+        for i, start, amp in parts:
+            self._ref[i] = start + amp * tau
+            self._ref_vel[i] = amp * dtau / dur
 
     # ------------------------------------------------------------------ stepping
     def step(self, qdot_cam: ArrayLike, period: float) -> None:

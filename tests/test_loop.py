@@ -1,0 +1,228 @@
+"""The servo loop and the paper's experiment (§4, Figs. 5–10), headless."""
+
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from vsdemo import telemetry as tm
+from vsdemo.experiments import cylinder_angle_deg, run_experiment, settle_time, tilt_sweep
+from vsdemo.loop import ServoLoop
+from vsdemo.params import SPECS, ParamError, Params
+
+
+@pytest.fixture(scope="module")
+def paper_runs():
+    """The vertical step of §4 with the defaults (transpose-desired, stereo depth, 8° tilt)."""
+    return {
+        n: run_experiment("vertical-step", Params(marks=n), duration=30.0).summary
+        for n in (3, 4, 5)
+    }
+
+
+def test_vertical_step_reproduces_the_papers_ordering(paper_runs):
+    r3, r4, r5 = paper_runs[3], paper_runs[4], paper_runs[5]
+    # 5 marks: converges, under 5 mm, fast (Fig. 10).
+    assert r5["converged"] and r5["final_position_error_mm"] < 5.0
+    assert r5["settle_time_s"] is not None and r5["settle_time_s"] < 10.0
+    # 4 marks: settles, but sluggishly (Fig. 9).
+    assert r4["settle_time_s"] is not None
+    assert r4["settle_time_s"] >= 3.0 * r5["settle_time_s"]
+    # 3 marks: does not settle, or ends worst (Fig. 8).
+    assert r3["settle_time_s"] is None or r3["final_position_error_mm"] > max(
+        r4["final_position_error_mm"], r5["final_position_error_mm"]
+    )
+    # Eq. 14 at the desired pose, on the robot: more marks, larger β_min.
+    assert r3["beta_min_desired"] < r4["beta_min_desired"] < r5["beta_min_desired"]
+
+
+def test_settle_times_follow_tau_one_over_K_beta_squared(paper_runs):
+    # The slowest mode's rate is k·β²/(β² + μ²) (control.gain_matrix): the ratio of settle
+    # times of 4 and 5 marks is predicted by β_min alone, within the transient's slack.
+    from vsdemo.control import MU
+
+    def tau(r):
+        b = r["beta_min_desired"]
+        return (b**2 + MU**2) / (r["gain"] * b**2)
+
+    predicted = tau(paper_runs[4]) / tau(paper_runs[5])
+    measured = paper_runs[4]["settle_time_s"] / paper_runs[5]["settle_time_s"]
+    assert 0.5 * predicted < measured < 2.0 * predicted
+
+
+def test_settle_time_metric():
+    t = np.arange(0, 5, 0.5)
+    err = np.array([0, 0, 20, 10, 6, 4, 6, 4, 3, 2])
+    assert settle_time(t, err, 1.0) == pytest.approx(2.5)
+    assert settle_time(t, np.full(10, 9.0), 1.0) is None
+    assert settle_time(t, np.zeros(10), 1.0) == 0.0
+
+
+def test_rendered_loop_closes_on_real_images():
+    loop = ServoLoop(params=Params(camera="rendered", marks=5))
+    try:
+        first = loop.step()
+        assert first.status in (tm.TRACKING, tm.CONVERGED)
+        loop.trigger("vertical-step")
+        peak = 0.0
+        for _ in range(60):  # 2 s
+            s = loop.step()
+            assert s.status != tm.MARKS_LOST
+            peak = max(peak, s.position_error_norm_mm)
+        assert s.images["left"].shape == (240, 320, 3)
+        # The plate rose 120 mm; the camera followed it on rendered, detected marks.
+        assert peak > 20.0
+        assert s.position_error_mm[2] > -0.5 * peak
+        assert np.isfinite(s.beta_min_J)
+    finally:
+        loop.stop()
+
+
+def test_stereo_depth_gives_the_true_jacobian():
+    loops = {d: ServoLoop(params=Params(depth=d, tilt_deg=5.0)) for d in ("stereo", "true")}
+    snaps = {d: loop.step() for d, loop in loops.items()}
+    assert snaps["stereo"].beta_min_J == pytest.approx(snaps["true"].beta_min_J, rel=1e-6)
+
+
+def test_marks_out_of_view_hold_the_arm():
+    loop = ServoLoop(params=Params(marks=4))
+    loop.step()
+    # Drive the object arm's shoulder so the plate swings out of both images.
+    plant = loop.plant
+    q = plant.q.copy()
+    q[plant.obj_idx[0]] += 0.5
+    plant.reset(q)
+    q_cam = plant.q_cam.copy()
+    s = loop.step()
+    assert s.status == tm.MARKS_LOST and "holding" in s.message
+    assert np.array_equal(s.qdot_cmd, np.zeros_like(s.qdot_cmd))
+    assert np.allclose(plant.q_cam, q_cam, atol=1e-4)
+    assert not np.isfinite(s.image_error_px)
+
+
+def test_singular_J_is_damped_never_nan():
+    for law in ("pinv-current", "dls", "transpose-desired"):
+        loop = ServoLoop(
+            params=Params(marks=3, features="left", tilt_deg=cylinder_angle_deg(), law=law)
+        )
+        for _ in range(5):
+            s = loop.step()
+            assert np.isfinite(s.qdot_cmd).all()
+        assert s.status == tm.NEAR_SINGULAR and "singular" in s.message
+
+
+def test_parameters_are_validated_and_clamped():
+    loop = ServoLoop()
+    p = loop.set(gain=1e9, tilt_deg=-99, noise_px=-1)
+    assert p.gain == SPECS["gain"].hi and p.tilt_deg == SPECS["tilt_deg"].lo and p.noise_px == 0
+    for bad in ({"marks": 7}, {"law": "magic"}, {"tilt_deg": "nan"}, {"gain": "lots"}, {"x": 1}):
+        with pytest.raises(ParamError):
+            loop.set(**bad)
+    assert loop.params.gain == SPECS["gain"].hi  # the bad calls lost nothing
+    loop.step()
+    assert loop.snapshot().params.tilt_deg == SPECS["tilt_deg"].lo
+
+
+def test_tilt_change_recomputes_the_goal():
+    loop = ServoLoop(params=Params(tilt_deg=8.0))
+    before = loop.step()
+    loop.set(tilt_deg=12.0)
+    after = loop.step()
+    assert not np.allclose(before.xi_d["left"], after.xi_d["left"])
+    assert after.position_error_norm_mm > 30.0  # the goal moved ~70 mm around the plate
+
+
+def test_thread_reports_exceptions_and_stays_up(monkeypatch):
+    loop = ServoLoop()
+    real_step = loop.plant.step
+    calls = {"n": 0}
+
+    def flaky(qdot, period):
+        calls["n"] += 1
+        if calls["n"] == 5:
+            raise RuntimeError("injected fault")
+        real_step(qdot, period)
+
+    monkeypatch.setattr(loop.plant, "step", flaky)
+    loop.start(realtime=False)
+    try:
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            s = loop.snapshot()
+            if s is not None and s.status == tm.ERROR:
+                break
+            time.sleep(0.01)
+        assert s.status == tm.ERROR and "injected fault" in s.message
+        assert loop._thread.is_alive()
+        loop.reset()
+        while time.monotonic() < deadline:
+            s = loop.snapshot()
+            if s.status != tm.ERROR and s.iteration > 2:
+                break
+            time.sleep(0.01)
+        assert s.status != tm.ERROR
+    finally:
+        loop.stop()
+    assert loop._thread is None
+
+
+def test_tilt_sweep_dips_on_the_singular_cylinder():
+    angle = cylinder_angle_deg()
+    assert angle == pytest.approx(3.972, abs=1e-3)
+    # The ideal 6-DOF mount feels the cylinder on both sides (Fig. 2); on the axis it does not.
+    b = tilt_sweep("free_camera", 3, tilts_deg=[8.0, angle, -angle, 0.0])
+    assert b[1] < 0.01 * b[0] and b[2] < 0.01 * b[0] and b[3] > 0.1 * b[0]
+    # The SCARA camera arm makes only 3 translations and a yaw: J = L·ᶜJ_ARM goes singular
+    # only where L's null twist is one the arm can make, which with this triangle is on the
+    # +tilt side alone (DESIGN §4).
+    b = tilt_sweep("dual_arm", 3, tilts_deg=[8.0, angle, -angle, 0.0])
+    assert b[1] < 0.01 * b[0]
+    assert b[2] > 0.5 * b[0] and b[3] > 0.5 * b[0]
+
+
+def run_cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "vsdemo.cli", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_cli_run_json_and_outputs(tmp_path):
+    r = run_cli("run", "--marks", "5", "--duration", "3", "--json", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)  # exactly one JSON object
+    for key in [
+        "experiment",
+        "marks",
+        "law",
+        "depth",
+        "camera",
+        "gain",
+        "duration_s",
+        "beta_min_desired",
+        "settle_time_s",
+        "final_image_error_px",
+        "final_position_error_mm",
+        "max_position_error_mm",
+        "converged",
+        "loop_rate_hz",
+        "real_time_factor",
+    ]:
+        assert key in summary
+    assert summary["duration_s"] == pytest.approx(3.0, abs=0.05)
+    assert json.loads((tmp_path / "summary.json").read_text()) == summary
+    lines = (tmp_path / "timeseries.csv").read_text().splitlines()
+    assert lines[0].startswith("t_s,") and len(lines) == 91
+
+
+def test_cli_bad_input_exits_2(tmp_path):
+    bad = tmp_path / "broken.xml"
+    bad.write_text("<mujoco><worldbody><body></mujoco>")
+    r = run_cli("run", "--scene", str(bad), "--duration", "1")
+    assert r.returncode == 2 and str(bad) in r.stderr
+    r = run_cli("run", "--gain", "-5", "--duration", "1")
+    assert r.returncode == 2 and "gain" in r.stderr
+    r = run_cli("run", "--marks", "6")
+    assert r.returncode == 2
