@@ -16,9 +16,11 @@ except ImportError:  # pragma: no cover - the math core may not be there yet
     projection_matrix = triangulate = None
 
 
-@pytest.fixture(scope="module")
-def plant():
-    p = Plant("dual_arm")  # one plant, one renderer, created and closed in this thread
+@pytest.fixture(scope="module", params=[False, True], ids=["no-aa", "aa"])
+def plant(request):
+    # One plant, one renderer, created and closed in this thread. The loop renders without
+    # antialiasing (7 ms instead of 16 ms for both cameras); accuracy must hold either way.
+    p = Plant("dual_arm", antialias=request.param)
     yield p
     p.close()
 

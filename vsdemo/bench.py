@@ -30,7 +30,8 @@ def _median_ms(fn: Callable[[], Any], repeats: int) -> float:
 
 
 def _loop_rate(camera: str, seconds: float) -> tuple[float, float]:
-    loop = ServoLoop(params=Params(camera=camera, marks=5))
+    # Headless, as `vsdemo run` and the experiments run it: analytic mode draws no images.
+    loop = ServoLoop(params=Params(camera=camera, marks=5), images=False)
     try:
         loop.step()  # warm-up: renderer creation, caches
         n = max(10, int(seconds * loop.params.vision_hz))

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .features import beta_min, cylinder_tilt_deg
+from .features import cylinder_tilt_deg
 from .loop import ServoLoop, desired_view
 from .marks import EDGE
 from .params import Params
@@ -66,7 +66,7 @@ def run_experiment(
     if experiment not in ("vertical-step", "rotation-step"):
         raise ValueError(f"run_experiment runs vertical-step or rotation-step, not {experiment!r}")
     params = params or Params()
-    loop = ServoLoop(scene, params, seed=seed)
+    loop = ServoLoop(scene, params, seed=seed, images=False)
     try:
         return _run(loop, experiment, duration, progress)
     finally:
@@ -111,7 +111,7 @@ def _run(loop: ServoLoop, experiment: str, duration: float, progress) -> RunResu
         "tilt_deg": p.tilt_deg,
         "noise_px": p.noise_px,
         "duration_s": float(t[-1]),
-        "beta_min_desired": beta_min(loop._view.J_d),
+        "beta_min_desired": loop._view.beta_min_J_d,
         "settle_time_s": settle,
         "final_image_error_px": final_img,
         "final_position_error_mm": float(err[-1]),
@@ -145,7 +145,7 @@ def tilt_sweep(
     out = []
     for tilt in tilts_deg:
         view = desired_view(plant, q0, replace(base, tilt_deg=float(tilt)))
-        out.append(beta_min(view.J_d) if view.reachable else np.nan)
+        out.append(view.beta_min_J_d if view.reachable else np.nan)
     return np.asarray(out)
 
 

@@ -45,6 +45,7 @@ class Kinematics:
         self.path = path
         self.model = pin.buildModelFromMJCF(str(path))
         self.data = self.model.createData()
+        self._fk_q: Array | None = None
         m = self.model
         self.nq = m.nq
         self.nv = m.nv
@@ -79,7 +80,11 @@ class Kinematics:
         return q
 
     def _frame(self, q: ArrayLike, fid: int) -> pin.SE3:
-        pin.framesForwardKinematics(self.model, self.data, self._q(q))
+        q = self._q(q)
+        # The loop asks for several frames at one q: run forward kinematics once per q.
+        if self._fk_q is None or not np.array_equal(q, self._fk_q):
+            pin.framesForwardKinematics(self.model, self.data, q)
+            self._fk_q = q.copy()
         return self.data.oMf[fid]
 
     def full_q(self, q_cam: ArrayLike | None = None, q_obj: ArrayLike | None = None) -> Array:
@@ -99,6 +104,7 @@ class Kinematics:
 
     def camera_jacobian(self, q: ArrayLike, cam: str = "left") -> Array:
         """(6, n_cam) camera twist (v, ω) in its own OpenCV axes per camera-joint velocity."""
+        self._fk_q = None  # computeFrameJacobian rewrites the placements in data
         J = pin.computeFrameJacobian(
             self.model, self.data, self._q(q), self._site[cam], pin.ReferenceFrame.LOCAL
         )
@@ -152,6 +158,7 @@ class Kinematics:
             residual = float(np.linalg.norm(err))
             if residual < tol:
                 break
+            self._fk_q = None
             J = pin.computeFrameJacobian(self.model, self.data, q, fid, pin.ReferenceFrame.LOCAL)
             J = pin.Jlog6(iMd.inverse()) @ J[:, idx]
             # err(q + dq) ≈ err - J dq: solve the damped normal equations for dq.

@@ -26,7 +26,7 @@ from .camera import in_view, project, world_to_camera
 from .control import gain_matrix, get_law, saturate
 from .detect import detect_marks
 from .features import beta_min, distance_to_cylinder, image_jacobian, singular_cylinder
-from .marks import mark_radii
+from .marks import mark_radii, plate_marks
 from .params import Params, default_gain, updated
 from .plant import Plant
 from .stereo import stereo_depths
@@ -54,6 +54,7 @@ class DesiredView:
     xi_d: dict[str, Array]  #: desired pixels per camera (n, 2)
     Z_d: dict[str, Array]  #: desired depths per camera (n,)
     J_d: Array  #: stacked J at the desired pose, normalised units
+    beta_min_J_d: float
     reachable: bool  #: IK reached the target
 
 
@@ -95,6 +96,7 @@ def desired_view(plant: Plant, q: Array, params: Params) -> DesiredView:
         xi_d=xi_d,
         Z_d=Z_d,
         J_d=J_d,
+        beta_min_J_d=beta_min(J_d),
         reachable=bool(residual < 1e-6),
     )
 
@@ -110,12 +112,16 @@ class ServoLoop:
         width: int = 320,
         height: int = 240,
         seed: int = 0,
+        images: bool = True,
     ) -> None:
         self.plant = Plant(scene, width=width, height=height)
+        #: Analytic mode draws images only when someone looks at them (not headless runs).
+        self.images = images
         self.model = self.plant.model
         self.scene_path = self.plant.scene_path
         self._params = params or Params()
         self._seed = seed
+        self._cylinder = singular_cylinder(plate_marks(3))  # in the plate frame
         self._lock = threading.Lock()
         self._pending: dict[str, Any] = {}
         self._events: collections.deque[str] = collections.deque()
@@ -303,8 +309,10 @@ class ServoLoop:
                 ok &= Z[cam][:, 2] > 0
                 xi[cam] = np.where(ok[:, None], truth[cam], np.nan)
                 visible[cam] = ok
-            images = dict(
-                zip(CAMS, self.plant.synth_images(truth["left"], truth["right"]), strict=True)
+            images = (
+                dict(zip(CAMS, self.plant.synth_images(truth["left"], truth["right"]), strict=True))
+                if self.images
+                else {}
             )
         if p.noise_px > 0:
             for cam in CAMS:
@@ -388,7 +396,8 @@ class ServoLoop:
             status = tm.CONVERGED
         pos_err = (cameras["left"].p - desired["left"].p) * 1000.0
         marks_w = kin.marks_world(q, p.marks)
-        centre, axis, radius = singular_cylinder(kin.marks_world(q, 3))
+        centre, axis = R_wp @ self._cylinder[0] + p_wp, R_wp @ self._cylinder[1]
+        radius = self._cylinder[2]
         now = time.perf_counter()
         self._wall_t.append(now)
         hz = (
@@ -409,7 +418,7 @@ class ServoLoop:
             visible={c: np.asarray(visible[c], bool).copy() for c in CAMS},
             beta_min_J=beta_J,
             beta_min_L=beta_L,
-            beta_min_J_d=beta_min(self._view.J_d),
+            beta_min_J_d=self._view.beta_min_J_d,
             ER=1.0 / beta_J if beta_J > 0 else float("inf"),
             image_error_px=image_error,
             position_error_mm=pos_err,

@@ -16,6 +16,7 @@ if _CHOSE_EGL:
 
 import threading  # noqa: E402
 from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
 
 import cv2  # noqa: E402
 import mujoco  # noqa: E402
@@ -124,13 +125,14 @@ def load_scene(name_or_path: str | os.PathLike) -> tuple[mujoco.MjModel, Path]:
     return model, path
 
 
-def min_jerk(tau: float) -> tuple[float, float]:
-    """The minimum-jerk profile s(τ) and ds/dτ on τ ∈ [0, 1] (clamped outside)."""
-    if tau <= 0.0:
-        return 0.0, 0.0
-    if tau >= 1.0:
-        return 1.0, 0.0
-    return tau**3 * (10 - 15 * tau + 6 * tau**2), 30 * tau**2 * (1 - tau) ** 2
+def min_jerk(tau: ArrayLike) -> tuple[Any, Any]:
+    """The minimum-jerk profile s(τ) and ds/dτ on τ ∈ [0, 1] (clamped outside).
+
+    Scalars give floats, arrays give arrays.
+    """
+    t = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+    s, ds = t**3 * (10 - 15 * t + 6 * t**2), 30 * t**2 * (1 - t) ** 2
+    return (float(s), float(ds)) if t.ndim == 0 else (s, ds)
 
 
 class Plant:
@@ -141,7 +143,7 @@ class Plant:
         scene: str | os.PathLike = "dual_arm",
         width: int = 320,
         height: int = 240,
-        antialias: bool = True,
+        antialias: bool = False,
     ):
         self.model, self.scene_path = load_scene(scene)
         try:
@@ -280,14 +282,15 @@ class Plant:
         _, dur, t0 = self._motion
         return self.time >= t0 + dur
 
-    def _update_object_ref(self, t: float) -> None:
+    def _object_refs(self, t: NDArray[np.float64]) -> None:
+        """Object references at the substep times ``t`` into ``self._sub_ref`` / ``_sub_vel``."""
         if self._motion is None:
             return
         parts, dur, t0 = self._motion
         tau, dtau = min_jerk((t - t0) / dur)
         for i, start, amp in parts:
-            self._ref[i] = start + amp * tau
-            self._ref_vel[i] = amp * dtau / dur
+            self._sub_ref[:, i] = start + amp * tau
+            self._sub_vel[:, i] = amp * dtau / dur
 
     # ------------------------------------------------------------------ stepping
     def step(self, qdot_cam: ArrayLike, period: float) -> None:
@@ -296,6 +299,7 @@ class Plant:
         The command is clamped to the velocity limits and integrated into the servo
         references at every 1 kHz substep; references stay within the joint limits. The
         servos also get velocity feed-forward (kv/kp·q̇_ref) so a ramp is tracked without lag.
+        The references of all substeps are computed at once; only mj_step runs per substep.
         """
         qdot = np.asarray(qdot_cam, dtype=float)
         if qdot.shape != (len(self.cam_idx),):
@@ -305,16 +309,21 @@ class Plant:
         qdot = np.clip(qdot, -self.velocity_limits, self.velocity_limits)
         n_sub = max(1, round(period / self.dt))
         ci = self.cam_idx
-        lo, hi = self.lower[ci], self.upper[ci]
-        m, d = self.model, self.data
-        for _ in range(n_sub):
-            ref = self._ref[ci] + qdot * self.dt
-            clipped = np.clip(ref, lo, hi)
-            self._ref[ci] = clipped
-            self._ref_vel[ci] = np.where(clipped == ref, qdot, 0.0)
-            self._update_object_ref(d.time + self.dt)
-            self._apply_ctrl()
+        k = np.arange(1, n_sub + 1, dtype=float)
+        raw = self._ref[ci] + np.outer(k * self.dt, qdot)
+        cam_ref = np.clip(raw, self.lower[ci], self.upper[ci])
+        self._sub_ref = np.tile(self._ref, (n_sub, 1))
+        self._sub_vel = np.tile(self._ref_vel, (n_sub, 1))
+        self._sub_ref[:, ci] = cam_ref
+        self._sub_vel[:, ci] = np.where(cam_ref == raw, qdot, 0.0)
+        self._object_refs(self.data.time + k * self.dt)
+        ctrl = self._sub_ref + self._ff * self._sub_vel
+        m, d, act = self.model, self.data, self._act
+        for row in ctrl:
+            d.ctrl[act] = row
             mujoco.mj_step(m, d)
+        self._ref[:] = self._sub_ref[-1]
+        self._ref_vel[:] = self._sub_vel[-1]
         self._ref_vel[ci] = 0.0
 
     # ------------------------------------------------------------------ marks
