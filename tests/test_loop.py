@@ -226,3 +226,14 @@ def test_cli_bad_input_exits_2(tmp_path):
     assert r.returncode == 2 and "gain" in r.stderr
     r = run_cli("run", "--marks", "6")
     assert r.returncode == 2
+
+
+def test_cli_tilt_sweep_marks_the_cylinder():
+    r = run_cli("run", "--experiment", "tilt-sweep", "--features", "left", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    tilts = np.array(out["tilt_deg"])
+    b3, b5 = np.array(out["beta_min"]["3"]), np.array(out["beta_min"]["5"])
+    near = np.argmin(np.abs(tilts - out["cylinder_tilt_deg"]))
+    assert b3[near] < 0.05 * np.nanmax(b3)  # the dip, 0.25° grid from the exact angle
+    assert (b5 > b3).all()  # eq. 14 along the whole sweep

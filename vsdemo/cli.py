@@ -14,11 +14,11 @@ from pathlib import Path
 
 from .params import SPECS, ParamError, Params, default_gain, updated
 
+EXPERIMENTS = ("vertical-step", "rotation-step", "tilt-sweep")
+
 
 def _add_run_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--experiment", default="vertical-step", choices=["vertical-step", "rotation-step"]
-    )
+    p.add_argument("--experiment", default="vertical-step", choices=list(EXPERIMENTS))
     p.add_argument("--scene", default="dual_arm", help="dual_arm, free_camera or a path to MJCF")
     p.add_argument("--marks", type=int, default=5, choices=SPECS["marks"].choices)
     p.add_argument("--law", default="transpose-desired", choices=SPECS["law"].choices)
@@ -62,10 +62,45 @@ def params_from_args(args: argparse.Namespace) -> Params:
     return p
 
 
+def cmd_tilt_sweep(args: argparse.Namespace, params: Params) -> int:
+    import numpy as np
+
+    from .experiments import cylinder_angle_deg, tilt_sweep, write_atomic
+
+    tilts = np.round(np.arange(SPECS["tilt_deg"].lo, SPECS["tilt_deg"].hi + 1e-9, 0.25), 2)
+    result = {
+        "experiment": "tilt-sweep",
+        "scene": args.scene,
+        "features": params.features,
+        "distance_m": params.distance_m,
+        "cylinder_tilt_deg": cylinder_angle_deg(params.distance_m),
+        "tilt_deg": tilts.tolist(),
+        "beta_min": {
+            str(n): tilt_sweep(args.scene, n, params.distance_m, tilts, params.features).tolist()
+            for n in (3, 4, 5)
+        },
+    }
+    text = json.dumps(result)
+    if args.out is not None:
+        write_atomic(args.out / "summary.json", text + "\n")
+    if args.json:
+        print(text)
+    else:
+        i = int(np.argmin(np.abs(tilts - params.tilt_deg)))
+        print(
+            f"tilt-sweep ({params.features} camera features): singular cylinder at "
+            f"±{result['cylinder_tilt_deg']:.3f}°; at {tilts[i]:+.2f}° β_min(J_d) = "
+            + ", ".join(f"{n} marks {result['beta_min'][str(n)][i]:.2e}" for n in (3, 4, 5))
+        )
+    return 0
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from .experiments import run_experiment, write_outputs
 
     params = params_from_args(args)
+    if args.experiment == "tilt-sweep":
+        return cmd_tilt_sweep(args, params)
     if args.duration <= 0 or args.duration > 3600:
         raise ParamError(f"--duration must be in (0, 3600] s, got {args.duration}")
     show = not args.json and args.duration > 3
