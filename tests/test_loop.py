@@ -211,10 +211,10 @@ def test_cli_run_json_and_outputs(tmp_path):
         "real_time_factor",
     ]:
         assert key in summary
-    assert summary["duration_s"] == pytest.approx(3.0, abs=0.05)
+    assert summary["duration_s"] == pytest.approx(3.0, abs=0.034)
     assert json.loads((tmp_path / "summary.json").read_text()) == summary
     lines = (tmp_path / "timeseries.csv").read_text().splitlines()
-    assert lines[0].startswith("t_s,") and len(lines) == 91
+    assert lines[0].startswith("t_s,") and len(lines) == 1 + 91  # 3 s at 33 ms periods
 
 
 def test_cli_bad_input_exits_2(tmp_path):

@@ -75,11 +75,16 @@ def run_experiment(
 
 def _run(loop: ServoLoop, experiment: str, duration: float, progress) -> RunResult:
     p = loop.params
+    # Physics runs in whole 1 ms substeps, so a period may be 33 ms rather than 1/30 s:
+    # count time, not iterations.
+    t_end = loop.plant.time + duration - 1e-9
     n_steps = round(duration * p.vision_hz)
     rows: dict[str, list] = {k: [] for k in ("t", "xi", "xi_d", "err", "img", "beta", "lost")}
     triggered = False
     wall0 = time.perf_counter()
-    for k in range(n_steps):
+    k = 0
+    while loop.plant.time < t_end:
+        k += 1
         if not triggered and loop.plant.time >= STEP_AT_S - 1e-9:
             loop.trigger(experiment)
             triggered = True
@@ -92,7 +97,7 @@ def _run(loop: ServoLoop, experiment: str, duration: float, progress) -> RunResu
         rows["beta"].append(s.beta_min_J)
         rows["lost"].append(s.status == "marks lost")
         if progress is not None and k % 30 == 0:
-            progress(k / n_steps)
+            progress(min(k / n_steps, 1.0))
     wall = time.perf_counter() - wall0
     series = {k: np.asarray(v, dtype=float) for k, v in rows.items()}
     err = np.linalg.norm(series["err"], axis=1)

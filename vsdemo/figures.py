@@ -59,10 +59,18 @@ def make_figures(out: Path, camera: str = "analytic", duration: float = 30.0) ->
     fig, ax = plt.subplots(figsize=(7, 4))
     for n in MARKS:
         ax.semilogy(tilts, tilt_sweep("dual_arm", n, tilts_deg=tilts), label=f"{n} marks")
+    # The ideal 6-DOF mount feels the cylinder on both sides; the SCARA arm on one.
+    ax.semilogy(
+        tilts,
+        tilt_sweep("free_camera", 3, tilts_deg=tilts),
+        color="tab:blue",
+        ls=":",
+        label="3 marks, ideal 6-DOF mount",
+    )
     for sign in (-1, 1):
         ax.axvline(sign * cylinder_angle_deg(), color="grey", ls="--", lw=1)
     ax.set_xlabel("camera tilt (viewing angle off the plate normal) [°]")
-    ax.set_ylabel("β_min(J_d), left camera [normalised]")
+    ax.set_ylabel("β_min(J_d), left camera [normalised units]")
     ax.set_title("β_min against tilt; dashed: the singular cylinder")
     ax.legend()
     paths.append(_save(fig, out / "beta_min_tilt.png"))
