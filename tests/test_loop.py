@@ -237,3 +237,22 @@ def test_cli_tilt_sweep_marks_the_cylinder():
     near = np.argmin(np.abs(tilts - out["cylinder_tilt_deg"]))
     assert b3[near] < 0.05 * np.nanmax(b3)  # the dip, 0.25° grid from the exact angle
     assert (b5 > b3).all()  # eq. 14 along the whole sweep
+
+
+def test_pinv_law_equalises_speed_but_amplifies_noise_by_ER():
+    # Pseudo-inverse: every mark count settles alike; image noise reaches the 3D pose scaled by
+    # ER = 1/β_min (eq. 12), so the steady 3D jitter ranks as the sensitivities do.
+    settle, jitter, ER = {}, {}, {}
+    for n in (3, 4, 5):
+        clean = run_experiment("vertical-step", Params(marks=n, law="pinv-current"), duration=8)
+        noisy = run_experiment(
+            "vertical-step", Params(marks=n, law="pinv-current", noise_px=0.3), duration=15
+        )
+        settle[n] = clean.summary["settle_time_s"]
+        ER[n] = 1.0 / clean.summary["beta_min_desired"]
+        t, e = noisy.series["t"], np.linalg.norm(noisy.series["err"], axis=1)
+        jitter[n] = float(np.sqrt(np.mean(e[t > 10] ** 2)))
+    assert max(settle.values()) < 1.2 * min(settle.values())
+    assert jitter[3] > jitter[4] > jitter[5]
+    predicted, measured = ER[3] / ER[5], jitter[3] / jitter[5]
+    assert 0.5 * predicted < measured < 2.0 * predicted
