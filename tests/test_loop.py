@@ -256,3 +256,16 @@ def test_pinv_law_equalises_speed_but_amplifies_noise_by_ER():
     assert jitter[3] > jitter[4] > jitter[5]
     predicted, measured = ER[3] / ER[5], jitter[3] / jitter[5]
     assert 0.5 * predicted < measured < 2.0 * predicted
+
+
+def test_one_frame_latency_acts_on_the_previous_image():
+    runs = {
+        lat: run_experiment("vertical-step", Params(marks=5, latency=lat), duration=6).series
+        for lat in (False, True)
+    }
+    # The controller sees each image one period late: its ξ trails the prompt run's by a frame.
+    prompt, late = runs[False]["xi"], runs[True]["xi"]
+    moving = np.linalg.norm(np.diff(prompt, axis=0), axis=1) > 1e-6
+    k = np.flatnonzero(moving)[0] + 1
+    np.testing.assert_allclose(late[k + 1], prompt[k], atol=1e-9)
+    assert not np.allclose(late[k + 1], prompt[k + 1])
