@@ -98,7 +98,8 @@
                  discs lie at plate z = 0; the white surface is 0.2 mm behind them (little proud, so the
                  discs' black rims hardly show at an angle and do not bias the centroids). -->
             <body name="plate" pos="0.1 0 -0.1" quat="0.5 0.5 0.5 0.5" gravcomp="1">
-              <inertial pos="0 0 -0.0027" mass="0.5" diaginertia="0.0028 0.0028 0.0056"/>
+              <!-- Table 1's payload: the plate with its fixture weighs the rated 2.5 kg. -->
+              <inertial pos="0 0 -0.0027" mass="2.5" diaginertia="0.014 0.014 0.028"/>
               <site name="plate" pos="0 0 0" size="0.004" rgba="0 1 0 1" group="5"/>
               <geom name="plate" type="box" pos="0 0 -0.0027" size="0.13 0.13 0.0025" material="plate"/>
               <!-- Marks: the front-face centre of each disc equals vsdemo.marks.plate_marks(n) and its

@@ -11,7 +11,7 @@ import pytest
 from vsdemo import telemetry as tm
 from vsdemo.experiments import cylinder_angle_deg, run_experiment, settle_time, tilt_sweep
 from vsdemo.loop import ServoLoop
-from vsdemo.params import SPECS, ParamError, Params
+from vsdemo.params import GAIN_PER_VISION_HZ, SPECS, ParamError, Params
 
 
 @pytest.fixture(scope="module")
@@ -117,11 +117,14 @@ def test_singular_J_is_damped_never_nan():
 def test_parameters_are_validated_and_clamped():
     loop = ServoLoop()
     p = loop.set(gain=1e9, tilt_deg=-99, noise_px=-1)
-    assert p.gain == SPECS["gain"].hi and p.tilt_deg == SPECS["tilt_deg"].lo and p.noise_px == 0
+    # K is capped at 1.5× the vision rate, where the discrete loop is still stable (k·T < 2).
+    assert p.gain == min(SPECS["gain"].hi, GAIN_PER_VISION_HZ * p.vision_hz)
+    assert p.tilt_deg == SPECS["tilt_deg"].lo and p.noise_px == 0
+    assert loop.set(vision_hz=5).gain == 7.5
     for bad in ({"marks": 7}, {"law": "magic"}, {"tilt_deg": "nan"}, {"gain": "lots"}, {"x": 1}):
         with pytest.raises(ParamError):
             loop.set(**bad)
-    assert loop.params.gain == SPECS["gain"].hi  # the bad calls lost nothing
+    assert loop.params.gain == 7.5 and loop.params.tilt_deg == -15  # bad calls lost nothing
     loop.step()
     assert loop.snapshot().params.tilt_deg == SPECS["tilt_deg"].lo
 

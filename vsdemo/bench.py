@@ -12,7 +12,9 @@ import numpy as np
 
 from .control import get_law
 from .detect import detect_marks
-from .loop import CAMS, ServoLoop, stacked_jacobian
+from .goal import stacked_jacobian
+from .kinematics import CAMERAS as CAMS
+from .loop import ServoLoop
 from .params import Params
 from .stereo import stereo_depths
 
@@ -58,14 +60,14 @@ def run_bench(seconds: float = 3.0, repeats: int = 60) -> dict[str, Any]:
         xi = {cam: d[0] for cam, d in zip(CAMS, detected, strict=True)}
         q = plant.q
         poses = [plant.kin.camera_pose(q, c) for c in CAMS]
-        Z = {c: loop._view.Z_d[c] for c in CAMS}
+        Z = {c: loop.view.Z_d[c] for c in CAMS}
         law = get_law(loop.params.law)
         f = plant.K[0, 0]
         e = np.concatenate([xi[c].reshape(-1) for c in CAMS]) / f
 
         def jacobian_and_control() -> None:
             J, _ = stacked_jacobian(plant, q, xi, Z, CAMS)
-            law(J, loop._view.J_d, e, e, loop.params.gain)
+            law(J, loop.view.J_d, e, e, loop.params.gain)
 
         zeros = np.zeros(len(plant.cam_idx))
         stages = {

@@ -12,9 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .params import SPECS, ParamError, Params, default_gain, updated
-
-EXPERIMENTS = ("vertical-step", "rotation-step", "tilt-sweep")
+from .params import EXPERIMENTS, SPECS, ParamError, Params, default_gain, updated
 
 
 def _add_run_arguments(p: argparse.ArgumentParser) -> None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
@@ -21,14 +22,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .features import cylinder_tilt_deg
-from .loop import ServoLoop, desired_view
-from .marks import EDGE
+from .features import cylinder_tilt_deg, singular_cylinder
+from .goal import desired_view
+from .loop import ServoLoop
+from .marks import plate_marks
 from .params import Params
 from .plant import Plant
 
 Array = NDArray[np.float64]
-EXPERIMENTS = ("vertical-step", "rotation-step", "tilt-sweep")
 STEP_AT_S = 1.0  #: the object moves at this time
 SETTLE_MM = 5.0  #: the paper's accuracy band (Fig. 10)
 
@@ -116,7 +117,7 @@ def _run(loop: ServoLoop, experiment: str, duration: float, progress) -> RunResu
         "tilt_deg": p.tilt_deg,
         "noise_px": p.noise_px,
         "duration_s": float(t[-1]),
-        "beta_min_desired": loop._view.beta_min_J_d,
+        "beta_min_desired": loop.view.beta_min_J_d,
         "settle_time_s": settle,
         "final_image_error_px": final_img,
         "final_position_error_mm": float(err[-1]),
@@ -135,28 +136,38 @@ def _sweep_plant(scene: str) -> Plant:
     return Plant(scene)
 
 
+_SWEEP_LOCK = threading.Lock()  # the cached plants are shared by every caller
+
+
 def tilt_sweep(
     scene_or_loop: str | ServoLoop,
     marks: int,
     distance_m: float = 1.0,
     tilts_deg: Iterable[float] = tuple(np.arange(-15.0, 15.01, 0.25)),
     features: str = "left",
-) -> Array:
-    """β_min(J_d) at the desired pose for each tilt, in normalised image units (no loop)."""
+    *,
+    with_L: bool = False,
+) -> Array | tuple[Array, Array]:
+    """β_min(J_d) at the desired pose for each tilt, normalised units; NaN out of reach.
+
+    No loop runs. With ``with_L`` also β_min(L_d), the camera-space conditioning, so that the
+    arm's own share of a dip can be told from the camera's.
+    """
     scene = str(scene_or_loop.scene_path) if isinstance(scene_or_loop, ServoLoop) else scene_or_loop
-    plant = _sweep_plant(scene)
     base = Params(marks=marks, distance_m=distance_m, features=features)
-    q0 = plant.q_nominal
-    out = []
-    for tilt in tilts_deg:
-        view = desired_view(plant, q0, replace(base, tilt_deg=float(tilt)))
-        out.append(view.beta_min_J_d if view.reachable else np.nan)
-    return np.asarray(out)
+    beta_J, beta_L = [], []
+    with _SWEEP_LOCK:
+        plant = _sweep_plant(scene)
+        for tilt in tilts_deg:
+            view = desired_view(plant, plant.q_nominal, replace(base, tilt_deg=float(tilt)))
+            beta_J.append(view.beta_min_J_d if view.reachable else np.nan)
+            beta_L.append(view.beta_min_L_d if view.reachable else np.nan)
+    return (np.asarray(beta_J), np.asarray(beta_L)) if with_L else np.asarray(beta_J)
 
 
 def cylinder_angle_deg(distance_m: float = 1.0) -> float:
-    """Tilt at which the left camera centre meets the 3-mark singular cylinder."""
-    return cylinder_tilt_deg(EDGE / np.sqrt(3.0), distance_m)
+    """Tilt at which the left camera centre meets the 3-mark singular cylinder (Fig. 2)."""
+    return cylinder_tilt_deg(singular_cylinder(plate_marks(3))[2], distance_m)
 
 
 def write_atomic(path: Path, text: str) -> None:

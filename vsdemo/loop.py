@@ -1,12 +1,8 @@
 """The servo loop (DESIGN §1): image → marks → depth → J (eqs. 5–6) → law (eqs. 15–16) → plant.
 
 One ``ServoLoop`` runs synchronously (``step``) for tests and the CLI, or in a background
-thread (``start``) for the web app. Parameter changes are queued and applied between
-iterations; readers only ever get immutable ``Telemetry`` snapshots.
-
-Image quantities inside the law are in normalised image units (pixels / f), so K and β_min
-do not depend on the image size: the transpose law's slowest time constant is
-τ = 1/(K·β_min²) with β_min read straight off the telemetry.
+thread (``start``) for the web app, never both at once. Parameter changes and events are
+queued and applied between iterations; readers only ever get immutable ``Telemetry``.
 """
 
 from __future__ import annotations
@@ -22,87 +18,43 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import telemetry as tm
-from .camera import in_view, project, world_to_camera
+from .camera import in_view
 from .control import gain_matrix, get_law, saturate
 from .detect import detect_marks
-from .features import beta_min, distance_to_cylinder, image_jacobian, singular_cylinder
+from .features import beta_min, distance_to_cylinder, singular_cylinder
+from .goal import DesiredView, cams_for, desired_view, stacked_jacobian
+from .kinematics import CAMERAS
 from .marks import mark_radii, plate_marks
 from .params import Params, default_gain, updated
-from .plant import Plant
+from .plant import MOTIONS, Plant
 from .stereo import stereo_depths
 from .telemetry import Pose, Telemetry
+
+__all__ = ["DesiredView", "ServoLoop", "cams_for", "desired_view", "stacked_jacobian"]
 
 log = logging.getLogger(__name__)
 
 Array = NDArray[np.float64]
-CAMS = ("left", "right")
 #: J counts as near singular below this β_min (normalised units), i.e. ER above 10⁴: a
 #: 0.1 px image error could then mean a joint error of several radians or metres.
 NEAR_SINGULAR_BETA = 1e-4
-#: Image RMS error (px) under which the loop reports "converged".
+#: Image RMS error (px per mark) under which the loop reports "converged".
 CONVERGED_PX = 0.5
 HISTORY_S = 20.0
+NOTICE_S = 3.0  #: how long a one-off notice stays in the status message
 
 
 @dataclass(frozen=True)
-class DesiredView:
-    """The goal: where the camera should be relative to the plate, and what it then sees."""
+class Measurement:
+    """What the cameras saw at one instant: marks (NaN if missing), and the arm's joints then."""
 
-    theta_d: Array  #: camera-arm joints at the desired pose
-    q_d: Array  #: full configuration at the desired pose
-    T_pc: dict[str, Pose]  #: desired camera poses in the plate frame (fixed to the plate)
-    xi_d: dict[str, Array]  #: desired pixels per camera (n, 2)
-    Z_d: dict[str, Array]  #: desired depths per camera (n,)
-    J_d: Array  #: stacked J at the desired pose, normalised units
-    beta_min_J_d: float
-    reachable: bool  #: IK reached the target
-
-
-def cams_for(features: str) -> tuple[str, ...]:
-    """The cameras whose marks enter ξ."""
-    return CAMS if features == "both" else (features,)
-
-
-def stacked_jacobian(
-    plant: Plant, q: Array, xi: dict[str, Array], Z: dict[str, Array], cams: tuple[str, ...]
-) -> tuple[Array, Array]:
-    """(J, L): eq. (5) over the chosen cameras in normalised units, and the image part alone."""
-    rows_J, rows_L = [], []
-    for cam in cams:
-        L = image_jacobian(xi[cam], Z[cam], plant.K) / plant.K[0, 0]
-        rows_L.append(L)
-        rows_J.append(L @ plant.kin.camera_jacobian(q, cam))
-    return np.vstack(rows_J), np.vstack(rows_L)
-
-
-def desired_view(plant: Plant, q: Array, params: Params) -> DesiredView:
-    """Solve the desired camera pose for the tilt and distance, with the plate where it is in q."""
-    kin = plant.kin
-    R_t, p_t = kin.nominal_camera_target(q, params.tilt_deg, params.distance_m)
-    q_d, residual = kin.ik_camera(R_t, p_t, q)
-    R_wp, p_wp = kin.plate_pose(q_d)
-    marks_w = kin.marks_world(q_d, params.marks)
-    T_pc, xi_d, Z_d = {}, {}, {}
-    for cam in CAMS:
-        R_wc, p_wc = kin.camera_pose(q_d, cam)
-        T_pc[cam] = Pose(R_wp.T @ R_wc, R_wp.T @ (p_wc - p_wp))
-        P_c = world_to_camera(marks_w, R_wc, p_wc)
-        xi_d[cam], Z_d[cam] = project(P_c, plant.K), P_c[:, 2]
-    J_d, _ = stacked_jacobian(plant, q_d, xi_d, Z_d, cams_for(params.features))
-    return DesiredView(
-        theta_d=q_d[plant.cam_idx].copy(),
-        q_d=q_d,
-        T_pc=T_pc,
-        xi_d=xi_d,
-        Z_d=Z_d,
-        J_d=J_d,
-        beta_min_J_d=beta_min(J_d),
-        reachable=bool(residual < 1e-6),
-    )
+    xi: dict[str, Array]
+    visible: dict[str, NDArray[np.bool_]]
+    q: Array
 
 
 class ServoLoop:
-    """The closed loop on a MuJoCo plant. Thread-safe at its public methods."""
+    """The closed loop on a MuJoCo plant. Its public methods may be called from any thread."""
 
     def __init__(
         self,
@@ -131,36 +83,49 @@ class ServoLoop:
         self._snapshot: Telemetry | None = None
         self._history: collections.deque[Telemetry] = collections.deque()
         self._error: str | None = None
+        self._notice = ("", 0.0)
         self._reset()
 
     # ----------------------------------------------------------------- public API
     @property
     def params(self) -> Params:
+        """The parameters as they will be at the next iteration."""
         with self._lock:
             return updated(self._params, **self._pending) if self._pending else self._params
+
+    @property
+    def view(self) -> DesiredView:
+        """The current goal: ξ_d, J_d and where the camera should be."""
+        return self._view
 
     @property
     def paused(self) -> bool:
         return self._paused
 
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
     def set(self, **changes: Any) -> Params:
         """Queue parameter changes; they are validated and clamped now, applied next iteration.
 
         Raises ``ParamError`` (a ValueError) for unknown names or values that are not numbers
-        or not among the choices. A law change without a gain resets K to that law's default.
+        or not among the choices; nothing is stored then. A law change without a gain resets
+        K to that law's default.
         """
-        if "law" in changes and "gain" not in changes:
-            changes["gain"] = default_gain(updated(self.params, law=changes["law"]).law)
         with self._lock:
             merged = {**self._pending, **changes}
+            if "law" in changes and "gain" not in changes:
+                law = updated(self._params, law=changes["law"]).law
+                merged["gain"] = default_gain(law)
             new = updated(self._params, **merged)  # raises before anything is stored
             self._pending = {k: getattr(new, k) for k in merged}
         return new
 
     def trigger(self, kind: str) -> None:
         """Start a scripted object motion: "vertical-step" or "rotation-step"."""
-        if kind not in ("vertical-step", "rotation-step"):
-            raise ValueError(f"unknown motion {kind!r}; choose vertical-step or rotation-step")
+        if kind not in MOTIONS:
+            raise ValueError(f"unknown motion {kind!r}; choose one of {', '.join(MOTIONS)}")
         with self._lock:
             self._events.append(kind)
 
@@ -190,7 +155,7 @@ class ServoLoop:
 
     def start(self, realtime: bool = True) -> None:
         """Run in a background thread, which also owns the renderer (EGL rule)."""
-        if self._thread is not None and self._thread.is_alive():
+        if self.running:
             return
         self._stop.clear()
         self._thread = threading.Thread(
@@ -199,22 +164,27 @@ class ServoLoop:
         self._thread.start()
 
     def stop(self, timeout: float = 2.0) -> None:
-        """Stop the thread; its renderer is closed in that thread."""
+        """Stop the thread, which closes its renderer; without a thread, close it here."""
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout)
+            if self._thread.is_alive():
+                log.warning("servo loop thread did not stop within %.1f s", timeout)
+                return  # keep the handle: start() must not launch a second thread
             self._thread = None
         else:
             self.plant.close()
 
     def step(self) -> Telemetry:
         """One iteration, synchronously. Exceptions propagate (the thread catches them)."""
+        if self.running:
+            raise RuntimeError("step() while the loop thread runs; stop() it first")
         self._apply_pending()
         snap = self._iterate()
         self._publish(snap)
         return snap
 
-    # ----------------------------------------------------------------- internals
+    # ----------------------------------------------------------------- thread
     def _run(self, realtime: bool) -> None:
         wall0, sim0 = time.perf_counter(), self.plant.time
         try:
@@ -234,12 +204,13 @@ class ServoLoop:
                 if realtime:
                     ahead = (self.plant.time - sim0) - (time.perf_counter() - wall0)
                     if ahead > 0:
-                        time.sleep(ahead)
+                        self._stop.wait(ahead)
                     elif ahead < -0.5:  # fell behind: do not try to catch up
                         wall0, sim0 = time.perf_counter(), self.plant.time
         finally:
             self.plant.close()
 
+    # ----------------------------------------------------------------- changes
     def _apply_pending(self) -> None:
         with self._lock:
             changes, self._pending = self._pending, {}
@@ -253,182 +224,192 @@ class ServoLoop:
             if event == "reset":
                 self._reset()
             else:
-                try:
-                    self.plant.start_motion(event)
-                except ValueError:  # pressed again: the stroke is used up, so step back
-                    self.plant.start_motion(event, reverse=True)
+                self._start_motion(event)
+
+    def _start_motion(self, kind: str) -> None:
+        plant = self.plant
+        if not plant.motion_done:
+            self._say(f"{kind} ignored: the plate is still moving")
+            return
+        try:
+            plant.start_motion(kind)
+        except ValueError:  # pressed again: the stroke is used up, so step back
+            try:
+                plant.start_motion(kind, reverse=True)
+            except ValueError as exc:
+                self._say(str(exc))
 
     def _reconfigure(self, old: Params) -> None:
         p = self._params
         if p.marks != old.marks:
             self.plant.set_layout(p.marks)
-            self._prev_xi = None
-        if (p.marks, p.tilt_deg, p.distance_m, p.features) != (
-            old.marks,
-            old.tilt_deg,
-            old.distance_m,
-            old.features,
-        ):
+            self._delayed = None
+        goal = ("marks", "tilt_deg", "distance_m", "features")
+        if any(getattr(p, k) != getattr(old, k) for k in goal):
             # A new desired view: ξ_d and J_d are recomputed for the plate where it is now.
-            self._view = desired_view(self.plant, self.plant.q, p)
+            view = desired_view(self.plant, self.plant.q, p)
+            if view.reachable or p.marks != old.marks or p.features != old.features:
+                self._view = view
+            else:
+                self._say(
+                    f"tilt {p.tilt_deg:.2f}° at {p.distance_m:.2f} m is out of the arm's reach; "
+                    "keeping the previous goal"
+                )
 
     def _reset(self) -> None:
         p = self._params
-        self.plant.start_motion(None)
-        self.plant.reset(self.plant.q_nominal)
-        self.plant.set_layout(p.marks)
-        self._view = desired_view(self.plant, self.plant.q, p)
-        self.plant.reset(self._view.q_d)
+        plant = self.plant
+        plant.start_motion(None)
+        plant.reset(plant.q_nominal, time=0.0)
+        plant.set_layout(p.marks)
+        self._view = desired_view(plant, plant.q, p)
+        plant.reset(self._view.q_d, time=0.0)
         self._rng = np.random.default_rng(self._seed)
-        self._prev_xi: dict[str, Array] | None = None
+        self._delayed: Measurement | None = None
         self._iteration = 0
         self._error = None
+        self._notice = ("", 0.0)
         self._wall_t: collections.deque[float] = collections.deque(maxlen=30)
         self._wall_start = time.perf_counter()
-        self._sim_start = self.plant.time
         with self._lock:
             self._history.clear()
 
-    def _measure(self, n: int) -> tuple[dict[str, Array], dict[str, Any], dict[str, Any]]:
+    def _say(self, text: str) -> None:
+        """A one-off notice for the status line."""
+        log.info(text)
+        self._notice = (text, self.plant.time + NOTICE_S)
+
+    # ----------------------------------------------------------------- one iteration
+    def _measure(self, n: int) -> tuple[Measurement, dict[str, NDArray[np.uint8]]]:
         """Marks in both images: detected (rendered) or projected (analytic), plus noise."""
-        p = self._params
+        p, plant = self._params, self.plant
         xi: dict[str, Array] = {}
-        visible: dict[str, Any] = {}
+        visible: dict[str, NDArray[np.bool_]] = {}
         if p.camera == "rendered":
-            images = dict(zip(CAMS, self.plant.render(), strict=True))
-            for cam in CAMS:
+            images = dict(zip(CAMERAS, plant.render(), strict=True))
+            for cam in CAMERAS:
                 xi[cam], visible[cam] = detect_marks(images[cam], n)
         else:
-            truth = self.plant.true_marks_uv(n)
-            Z = self.plant.true_marks_camera(n)
-            r_px = self.plant.K[0, 0] * mark_radii(n)
-            for cam in CAMS:
+            truth = plant.true_marks_uv(n)
+            Z = plant.true_marks_camera(n)
+            r_px = plant.K[0, 0] * mark_radii(n)
+            for cam in CAMERAS:
                 # A mark counts as seen only when its whole disc is inside the image.
                 margin = r_px / np.maximum(Z[cam][:, 2], 1e-3) + 1.0
-                ok = in_view(truth[cam], self.plant.width, self.plant.height, margin)
-                ok &= Z[cam][:, 2] > 0
+                ok = in_view(truth[cam], plant.width, plant.height, margin) & (Z[cam][:, 2] > 0)
                 xi[cam] = np.where(ok[:, None], truth[cam], np.nan)
                 visible[cam] = ok
-            images = (
-                dict(zip(CAMS, self.plant.synth_images(truth["left"], truth["right"]), strict=True))
-                if self.images
-                else {}
-            )
+            images = {}
+            if self.images:
+                images = dict(
+                    zip(CAMERAS, plant.synth_images(truth["left"], truth["right"]), strict=True)
+                )
         if p.noise_px > 0:
-            for cam in CAMS:
+            for cam in CAMERAS:
                 xi[cam] = xi[cam] + self._rng.normal(scale=p.noise_px, size=xi[cam].shape)
-        return xi, visible, images
+        return Measurement(xi, visible, plant.q), images
 
-    def _depths(self, xi: dict[str, Array], n: int) -> dict[str, Array]:
+    def _depths(self, m: Measurement) -> dict[str, Array]:
+        """Z of every mark per camera, from the chosen source."""
         p = self._params
-        if p.depth == "desired":
+        if p.depth == "desired":  # the conventional method: the depth at the goal
             return self._view.Z_d
         if p.depth == "true":
-            Z = self.plant.true_marks_camera(n)
-            return {cam: Z[cam][:, 2] for cam in CAMS}
-        kin, q = self.plant.kin, self.plant.q
-        _, Z_l, Z_r = stereo_depths(
-            xi["left"],
-            xi["right"],
-            self.plant.K,
-            self.plant.K,
-            kin.camera_pose(q, "left"),
-            kin.camera_pose(q, "right"),
-        )
+            Z = self.plant.true_marks_camera(p.marks)
+            return {cam: Z[cam][:, 2] for cam in CAMERAS}
+        kin, K = self.plant.kin, self.plant.K
+        # Triangulate with the camera poses of the instant the images were taken.
+        poses = [kin.camera_pose(m.q, cam) for cam in CAMERAS]
+        _, Z_l, Z_r = stereo_depths(m.xi["left"], m.xi["right"], K, K, *poses)
         return {"left": Z_l, "right": Z_r}
 
     def _iterate(self) -> Telemetry:
-        p = self._params
-        n = p.marks
-        plant = self.plant
-        period = 1.0 / p.vision_hz
+        p, plant, view = self._params, self.plant, self._view
         cams = cams_for(p.features)
-        q = plant.q
-        xi_now, visible, images = self._measure(n)
-        xi = xi_now
-        if p.latency and self._prev_xi is not None:
-            xi = self._prev_xi  # the image the controller acts on is one frame old
-        self._prev_xi = xi_now
+        now, images = self._measure(p.marks)
+        m = now
+        if p.latency and self._delayed is not None:
+            m = self._delayed  # the controller acts on the previous frame
+        self._delayed = now
 
-        f = plant.K[0, 0]
-        xi_d = self._view.xi_d
         qdot = np.zeros(len(plant.cam_idx))
         beta_J = beta_L = float("nan")
-        need = CAMS if p.depth == "stereo" else cams
-        lost = not all(np.isfinite(xi[c]).all() for c in need)
+        need = CAMERAS if p.depth == "stereo" else cams
         status, message = tm.TRACKING, ""
-        if lost:
+        if not all(np.isfinite(m.xi[c]).all() for c in need):
             status = tm.MARKS_LOST
-            missing = {c: int((~np.isfinite(xi[c]).all(axis=1)).sum()) for c in need}
+            missing = {c: int((~np.isfinite(m.xi[c]).all(axis=1)).sum()) for c in need}
             message = "holding: " + ", ".join(f"{c} misses {k}" for c, k in missing.items() if k)
         else:
-            Z = self._depths(xi, n)
-            J, L = stacked_jacobian(plant, q, xi, Z, cams)
+            J, L = stacked_jacobian(plant, plant.q, m.xi, self._depths(m), cams)
             beta_J, beta_L = beta_min(J), beta_min(L)
-            e = np.concatenate([xi[c].reshape(-1) for c in cams]) / f
-            e_d = np.concatenate([xi_d[c].reshape(-1) for c in cams]) / f
-            K = gain_matrix(self._view.J_d, p.gain) if p.law.startswith("transpose") else p.gain
-            qdot = get_law(p.law)(J, self._view.J_d, e, e_d, K)
-            qdot = saturate(qdot, plant.velocity_limits)
-            if beta_J < NEAR_SINGULAR_BETA or not self._view.reachable:
-                status = tm.NEAR_SINGULAR
-                message = (
-                    "the desired pose is out of the arm's reach"
-                    if not self._view.reachable
-                    else f"β_min(J) = {beta_J:.2g}: J is close to singular"
-                )
-        plant.step(qdot, period)
+            f = plant.K[0, 0]
+            xi = np.concatenate([m.xi[c].reshape(-1) for c in cams]) / f
+            xi_d = np.concatenate([view.xi_d[c].reshape(-1) for c in cams]) / f
+            K = gain_matrix(view.J_d, p.gain) if p.law.startswith("transpose") else p.gain
+            qdot = saturate(get_law(p.law)(J, view.J_d, xi, xi_d, K), plant.velocity_limits)
+            if not view.reachable:
+                status, message = tm.OUT_OF_REACH, "the goal is out of the arm's reach"
+            elif beta_J < NEAR_SINGULAR_BETA:
+                status, message = tm.NEAR_SINGULAR, f"β_min(J) = {beta_J:.2g}: J is near singular"
+        plant.step(qdot, 1.0 / p.vision_hz)
         self._iteration += 1
-        return self._telemetry(xi, visible, images, qdot, beta_J, beta_L, status, message)
+        return self._telemetry(m, images, qdot, beta_J, beta_L, status, message)
 
-    def _telemetry(self, xi, visible, images, qdot, beta_J, beta_L, status, message) -> Telemetry:
-        p, plant, kin = self._params, self.plant, self.plant.kin
+    # ----------------------------------------------------------------- telemetry
+    def _telemetry(
+        self,
+        m: Measurement,
+        images: dict[str, NDArray[np.uint8]],
+        qdot: Array,
+        beta_J: float,
+        beta_L: float,
+        status: str,
+        message: str,
+    ) -> Telemetry:
+        p, plant, kin, view = self._params, self.plant, self.plant.kin, self._view
         q = plant.q
-        cams = cams_for(p.features)
         R_wp, p_wp = kin.plate_pose(q)
-        cameras = {c: Pose(*kin.camera_pose(q, c)) for c in CAMS}
-        desired = {
-            c: Pose(R_wp @ self._view.T_pc[c].R, R_wp @ self._view.T_pc[c].p + p_wp) for c in CAMS
-        }
-        err = np.concatenate([(xi[c] - self._view.xi_d[c]).reshape(-1) for c in cams])
-        image_error = float(np.sqrt(np.mean(err**2))) if np.isfinite(err).all() else float("nan")
+        cameras = {c: Pose(*kin.camera_pose(q, c)) for c in CAMERAS}
+        desired = {c: Pose(R_wp @ view.T_pc[c].R, R_wp @ view.T_pc[c].p + p_wp) for c in CAMERAS}
+        # Per-mark pixel distance, RMS over the marks of the cameras used.
+        d = np.concatenate(
+            [np.linalg.norm(m.xi[c] - view.xi_d[c], axis=1) for c in cams_for(p.features)]
+        )
+        image_error = float(np.sqrt(np.mean(d**2))) if np.isfinite(d).all() else float("nan")
         if status == tm.TRACKING and image_error < CONVERGED_PX:
             status = tm.CONVERGED
-        pos_err = (cameras["left"].p - desired["left"].p) * 1000.0
-        marks_w = kin.marks_world(q, p.marks)
-        centre, axis = R_wp @ self._cylinder[0] + p_wp, R_wp @ self._cylinder[1]
-        radius = self._cylinder[2]
+        notice, until = self._notice
+        if notice and plant.time <= until:
+            message = f"{message}; {notice}" if message else notice
+        centre = R_wp @ self._cylinder[0] + p_wp
+        axis, radius = R_wp @ self._cylinder[1], self._cylinder[2]
         now = time.perf_counter()
         self._wall_t.append(now)
-        hz = (
-            (len(self._wall_t) - 1) / (self._wall_t[-1] - self._wall_t[0])
-            if len(self._wall_t) > 1
-            else 0.0
-        )
+        span = self._wall_t[-1] - self._wall_t[0]
         wall = now - self._wall_start
-        rtf = (plant.time - self._sim_start) / wall if wall > 0 else 0.0
         return Telemetry(
             t=plant.time,
             iteration=self._iteration,
             params=p,
             status=status,
             message=message,
-            xi={c: xi[c].copy() for c in CAMS},
-            xi_d={c: self._view.xi_d[c].copy() for c in CAMS},
-            visible={c: np.asarray(visible[c], bool).copy() for c in CAMS},
+            xi={c: m.xi[c].copy() for c in CAMERAS},
+            xi_d={c: view.xi_d[c].copy() for c in CAMERAS},
+            visible={c: np.asarray(m.visible[c], bool).copy() for c in CAMERAS},
             beta_min_J=beta_J,
             beta_min_L=beta_L,
-            beta_min_J_d=self._view.beta_min_J_d,
+            beta_min_J_d=view.beta_min_J_d,
             ER=1.0 / beta_J if beta_J > 0 else float("inf"),
             image_error_px=image_error,
-            position_error_mm=pos_err,
-            q=q.copy(),
+            position_error_mm=(cameras["left"].p - desired["left"].p) * 1000.0,
+            q=q,
             qdot_cmd=np.asarray(qdot, float).copy(),
-            loop_hz=hz,
-            real_time_factor=rtf,
+            loop_hz=(len(self._wall_t) - 1) / span if span > 0 else 0.0,
+            real_time_factor=plant.time / wall if wall > 0 else 0.0,
             cameras=cameras,
             camera_desired=desired,
-            marks_world=marks_w,
+            marks_world=kin.marks_world(q, p.marks),
             plate=Pose(R_wp, p_wp),
             cylinder_distance_mm=1000.0
             * distance_to_cylinder(cameras["left"].p, centre, axis, radius),
@@ -443,7 +424,14 @@ class ServoLoop:
                 self._history.popleft()
 
     def _publish_status(self, status: str) -> None:
+        """Show a paused or error state, even before the first iteration has produced a snapshot."""
+        msg = self._error or ("paused" if status == tm.PAUSED else "")
         snap = self._snapshot
-        if snap is not None and (snap.status != status or snap.params != self._params):
-            msg = self._error or ("paused" if status == tm.PAUSED else "")
+        if snap is None:
+            n = self._params.marks
+            nan = {c: np.full((n, 2), np.nan) for c in CAMERAS}
+            measurement = Measurement(nan, {c: np.zeros(n, bool) for c in CAMERAS}, self.plant.q)
+            zero = np.zeros(len(self.plant.cam_idx))
+            self._snapshot = self._telemetry(measurement, {}, zero, np.nan, np.nan, status, msg)
+        elif snap.status != status or snap.params != self._params or snap.message != msg:
             self._snapshot = replace(snap, status=status, message=msg, params=self._params)

@@ -44,6 +44,9 @@ SPECS: dict[str, Spec] = {
 #: Default gains per law family, all in 1/s. For the transpose laws K is the matrix
 #: k·(J_dᵀJ_d + μ²I)⁻¹ (control.gain_matrix) and this is its k; for pinv and dls it is the rate.
 DEFAULT_GAIN = {"transpose": 10.0, "pinv": 2.0, "dls": 2.0}
+#: A discrete loop with rate k at period T is stable for k·T < 2; keep a margin.
+GAIN_PER_VISION_HZ = 1.5
+EXPERIMENTS = ("vertical-step", "rotation-step", "tilt-sweep")
 
 
 def default_gain(law: str) -> float:
@@ -55,7 +58,7 @@ def default_gain(law: str) -> float:
 class Params:
     """Everything a user may change while the loop runs. Names follow the paper."""
 
-    gain: float = DEFAULT_GAIN["transpose"]
+    gain: float = None  # type: ignore[assignment]  # None: the law's default_gain
     law: str = "transpose-desired"
     depth: str = "stereo"
     marks: int = 5
@@ -66,6 +69,10 @@ class Params:
     features: str = "both"
     vision_hz: float = 30.0
     latency: bool = False
+
+    def __post_init__(self) -> None:
+        if self.gain is None:
+            object.__setattr__(self, "gain", default_gain(self.law))
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -116,4 +123,6 @@ def updated(params: Params, **changes: Any) -> Params:
         if name not in names:
             raise ParamError(f"unknown parameter {name!r}; known: {', '.join(sorted(names))}")
         clean[name] = coerce(name, value)
-    return replace(params, **clean)
+    new = replace(params, **clean)
+    top = GAIN_PER_VISION_HZ * new.vision_hz
+    return replace(new, gain=top) if new.gain > top else new

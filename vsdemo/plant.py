@@ -74,7 +74,6 @@ MARK_GEOMS = {
     5: (*(f"mark4_{i}" for i in range(4)), "mark5_4"),
 }
 
-#: Scripted plate motions: joint, amplitude, duration of the minimum-jerk profile.
 #: Scripted plate motions: joint offsets reached along one minimum-jerk profile of ``dur`` s.
 #: The vertical step is the paper's: +120 mm, and, as there ("the orientation of the object
 #: changed slightly", reference [2.8, 0, -1.8]°), a -1.8° turn of the plate about the
@@ -223,8 +222,11 @@ class Plant:
     def ref(self) -> Array:
         return self._ref.copy()
 
-    def reset(self, q: ArrayLike | None = None) -> None:
-        """Put the robot at q (default nominal) at rest, servo references = q. Time goes on."""
+    def reset(self, q: ArrayLike | None = None, time: float | None = None) -> None:
+        """Put the robot at q (default nominal) at rest, servo references = q.
+
+        Time goes on unless ``time`` is given.
+        """
         q = self.q_nominal if q is None else np.asarray(q, dtype=float)
         if q.shape != (self.model.nq,):
             raise ValueError(f"q must have shape ({self.model.nq},), got {q.shape}")
@@ -236,6 +238,8 @@ class Plant:
         self._ref_vel[:] = 0.0
         self._motion = None
         self.motion_kind = None
+        if time is not None:
+            self.data.time = float(time)
         self._apply_ctrl()
         mujoco.mj_forward(self.model, self.data)
 

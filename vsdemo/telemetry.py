@@ -20,6 +20,7 @@ TRACKING = "tracking"
 CONVERGED = "converged"
 MARKS_LOST = "marks lost"
 NEAR_SINGULAR = "near singular"
+OUT_OF_REACH = "out of reach"
 PAUSED = "paused"
 ERROR = "error"
 
