@@ -223,12 +223,22 @@ def test_cli_run_json_and_outputs(tmp_path):
 def test_cli_bad_input_exits_2(tmp_path):
     bad = tmp_path / "broken.xml"
     bad.write_text("<mujoco><worldbody><body></mujoco>")
-    r = run_cli("run", "--scene", str(bad), "--duration", "1")
+    r = run_cli("run", "--scene", str(bad), "--duration", "2")
     assert r.returncode == 2 and str(bad) in r.stderr
-    r = run_cli("run", "--gain", "-5", "--duration", "1")
-    assert r.returncode == 2 and "gain" in r.stderr
-    r = run_cli("run", "--marks", "6")
-    assert r.returncode == 2
+    r = run_cli("run", "--scene", str(tmp_path / "missing.xml"), "--duration", "2")
+    assert r.returncode == 2 and "missing.xml" in r.stderr
+    cases = [
+        (["--gain", "-5"], "--gain"),
+        (["--tilt", "40"], "--tilt 40"),
+        (["--seed", "-1"], "--seed"),
+        (["--duration", "0.5"], "--duration"),
+        (["--out", "/proc/no/such/dir"], "--out"),
+        (["--marks", "6"], "--marks"),
+    ]
+    for args, words in cases:
+        r = run_cli("run", *args)
+        assert r.returncode == 2 and words in r.stderr, (args, r.stderr)
+        assert "Traceback" not in r.stderr
 
 
 def test_cli_tilt_sweep_marks_the_cylinder():

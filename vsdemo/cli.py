@@ -12,7 +12,18 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .params import EXPERIMENTS, SPECS, ParamError, Params, default_gain, updated
+from .params import (
+    EXPERIMENTS,
+    GAIN_PER_VISION_HZ,
+    SPECS,
+    ParamError,
+    Params,
+    default_gain,
+    updated,
+)
+
+#: Parameter names whose command-line flag differs from the name.
+FLAGS = {"tilt_deg": "--tilt", "distance_m": "--distance"}
 
 
 def _add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -54,10 +65,38 @@ def params_from_args(args: argparse.Namespace) -> Params:
     for name, value in raw.items():
         if getattr(p, name) != value:
             spec = SPECS[name]
-            raise ParamError(
-                f"--{name.replace('_', '-')} {value} is outside [{spec.lo}, {spec.hi}]"
-            )
+            flag = FLAGS.get(name, "--" + name.replace("_", "-"))
+            hi = spec.hi
+            if name == "gain":  # capped by the vision rate as well (params.updated)
+                hi = min(hi, GAIN_PER_VISION_HZ * p.vision_hz)
+            raise ParamError(f"{flag} {value} is outside [{spec.lo}, {hi}]")
+    if args.seed < 0:
+        raise ParamError(f"--seed must be a non-negative integer, got {args.seed}")
     return p
+
+
+def check_duration(duration: float, flag: str = "--duration") -> None:
+    """Step experiments move the plate at t = 1 s: a run must last past that."""
+    from .experiments import STEP_AT_S
+
+    if not STEP_AT_S < duration <= 3600:
+        raise ParamError(
+            f"{flag} must be in ({STEP_AT_S:g}, 3600] s (the step comes at t = {STEP_AT_S:g} s), "
+            f"got {duration}"
+        )
+
+
+def check_out_dir(out: Path | None) -> None:
+    """Fail before a long run, not after it, when results cannot be written."""
+    if out is None:
+        return
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".vsdemo-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ParamError(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
 
 
 def cmd_tilt_sweep(args: argparse.Namespace, params: Params) -> int:
@@ -97,10 +136,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .experiments import run_experiment, write_outputs
 
     params = params_from_args(args)
+    check_out_dir(args.out)
     if args.experiment == "tilt-sweep":
         return cmd_tilt_sweep(args, params)
-    if args.duration <= 0 or args.duration > 3600:
-        raise ParamError(f"--duration must be in (0, 3600] s, got {args.duration}")
+    check_duration(args.duration)
     show = not args.json and args.duration > 3
 
     def progress(frac: float) -> None:
@@ -137,6 +176,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_figures(args: argparse.Namespace) -> int:
     from .figures import make_figures
 
+    check_duration(args.duration)
+    check_out_dir(args.out)
     for path in make_figures(args.out, camera=args.camera, duration=args.duration):
         print(path)
     return 0
