@@ -11,7 +11,7 @@ import pytest
 from vsdemo import telemetry as tm
 from vsdemo.experiments import cylinder_angle_deg, run_experiment, settle_time, tilt_sweep
 from vsdemo.loop import ServoLoop
-from vsdemo.params import GAIN_PER_VISION_HZ, SPECS, ParamError, Params
+from vsdemo.params import DEPTHS, GAIN_PER_VISION_HZ, SPECS, ParamError, Params, default_gain
 
 
 @pytest.fixture(scope="module")
@@ -282,3 +282,117 @@ def test_one_frame_latency_acts_on_the_previous_image():
     k = np.flatnonzero(moving)[0] + 1
     np.testing.assert_allclose(late[k + 1], prompt[k], atol=1e-9)
     assert not np.allclose(late[k + 1], prompt[k + 1])
+
+
+def _run_goal_change(depth, law, steps=60, **change):
+    loop = ServoLoop(params=Params(law=law, depth=depth, marks=5), images=False)
+    loop.step()
+    loop.set(**change)
+    return np.array([loop.step().cameras["left"].p for _ in range(steps)])
+
+
+def test_depth_source_enters_through_the_current_jacobian_only():
+    # The paper's law uses J_d alone: the depth source cannot change its motion.
+    paths = {d: _run_goal_change(d, "transpose-desired", distance_m=0.8) for d in DEPTHS}
+    assert np.array_equal(paths["stereo"], paths["desired"])
+    # A current-J law builds J from the chosen depths: stereo matches the truth, while the
+    # goal's depth (the conventional method) is 20 % off at the start and bends the path.
+    paths = {d: _run_goal_change(d, "pinv-current", distance_m=0.8) for d in DEPTHS}
+    assert np.abs(paths["stereo"] - paths["true"]).max() < 1e-6
+    assert np.abs(paths["desired"] - paths["true"]).max() > 1e-3
+
+
+def test_right_camera_features_alone_servo():
+    loop = ServoLoop(params=Params(features="right", depth="desired", marks=5), images=False)
+    loop.step()
+    loop.trigger("vertical-step")
+    for _ in range(300):
+        s = loop.step()
+    assert s.status == tm.CONVERGED and s.position_error_norm_mm < 5.0
+
+
+def test_tracking_resumes_when_the_marks_come_back():
+    loop = ServoLoop(params=Params(marks=4), images=False)
+    loop.step()
+    plant = loop.plant
+    q_home = plant.q.copy()
+    q_away = q_home.copy()
+    q_away[plant.obj_idx[0]] += 0.5
+    plant.reset(q_away)
+    assert loop.step().status == tm.MARKS_LOST
+    plant.reset(q_home)
+    assert loop.step().status in (tm.TRACKING, tm.CONVERGED)
+
+
+def test_law_change_mid_run_is_safe_and_resets_the_gain():
+    loop = ServoLoop(params=Params(marks=5), images=False)
+    loop.step()
+    loop.trigger("vertical-step")
+    for _ in range(20):
+        loop.step()
+    loop.set(law="pinv-current")
+    s = loop.step()
+    assert s.params.law == "pinv-current" and s.params.gain == default_gain("pinv-current")
+    for _ in range(90):
+        s = loop.step()
+    assert np.isfinite(s.qdot_cmd).all() and s.position_error_norm_mm < 5.0
+
+
+def test_double_trigger_is_ignored_then_steps_back():
+    loop = ServoLoop(images=False)
+    loop.step()
+    z0 = loop.snapshot().plate.p[2]
+    loop.trigger("vertical-step")
+    loop.step()
+    loop.trigger("vertical-step")  # while the plate still moves
+    s = loop.step()
+    assert s.status != tm.ERROR and "still moving" in s.message
+    for _ in range(30):
+        s = loop.step()
+    assert s.plate.p[2] - z0 == pytest.approx(0.120, abs=1e-3)
+    loop.trigger("vertical-step")  # the stroke is used up: back down
+    for _ in range(30):
+        s = loop.step()
+    assert s.plate.p[2] - z0 == pytest.approx(0.0, abs=1e-3)
+
+
+def test_an_error_before_the_first_snapshot_is_still_shown(monkeypatch):
+    loop = ServoLoop(images=False)
+
+    def broken():
+        raise RuntimeError("no camera today")
+
+    monkeypatch.setattr(loop, "_iterate", broken)
+    loop.start(realtime=False)
+    try:
+        deadline = time.monotonic() + 10
+        while (loop.snapshot() is None) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        s = loop.snapshot()
+        assert s is not None and s.status == tm.ERROR and "no camera today" in s.message
+        with pytest.raises(RuntimeError):
+            loop.step()  # never alongside the thread
+    finally:
+        loop.stop()
+
+
+def test_unreachable_goal_keeps_the_previous_one():
+    loop = ServoLoop(images=False)
+    before = loop.step().xi_d["left"]
+    loop.set(distance_m=0.70, tilt_deg=15.0)
+    s = loop.step()
+    assert "out of the arm's reach" in s.message
+    np.testing.assert_array_equal(s.xi_d["left"], before)
+
+
+def test_figures_and_bench_commands(tmp_path):
+    from vsdemo.bench import run_bench
+
+    r = run_cli("figures", "--out", str(tmp_path), "--duration", "2")
+    assert r.returncode == 0, r.stderr
+    for name in ("image_plane.png", "error_3d.png", "beta_min_tilt.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    b = run_bench(seconds=0.2, repeats=3)
+    assert set(b["stages_ms"]) >= {"render_both_cameras", "detect_both_images", "triangulate"}
+    assert all(v > 0 for v in b["stages_ms"].values())
+    assert b["rendered_loop_hz"] > 0 and b["analytic_real_time_factor"] > 0

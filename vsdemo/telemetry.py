@@ -17,7 +17,7 @@ Array = NDArray[np.float64]
 
 #: Status values, in the words the UI shows.
 TRACKING = "tracking"
-CONVERGED = "converged"
+CONVERGED = "image converged"  #: the image is; the pose may not be (ER)
 MARKS_LOST = "marks lost"
 NEAR_SINGULAR = "near singular"
 OUT_OF_REACH = "out of reach"
