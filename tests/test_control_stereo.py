@@ -140,3 +140,19 @@ def test_gain_matrix_sets_mode_rates_k_sigma2_over_sigma2_plus_mu2():
         rate = k * s[i] ** 2 / (s[i] ** 2 + mu**2)
         # Forward Euler of ċ = −rate·c is exactly (1 − rate·dt)^N.
         assert theta @ Vt[i] == pytest.approx((1 - rate * dt) ** int(t / dt), rel=1e-6)
+
+
+def test_each_law_uses_the_jacobian_its_name_says():
+    rng = np.random.default_rng(12)
+    J, J_d = rng.normal(size=(8, 4)), rng.normal(size=(8, 4))
+    e = rng.normal(size=8)
+    zero = np.zeros(8)
+    expected = {
+        "transpose-desired": -J_d.T @ e,
+        "transpose-current": -J.T @ e,
+        "pinv-current": -np.linalg.pinv(J) @ e,
+        "pinv-desired": -np.linalg.pinv(J_d) @ e,
+        "pinv-mean": -np.linalg.pinv(0.5 * (J + J_d)) @ e,
+    }
+    for name, want in expected.items():
+        np.testing.assert_allclose(get_law(name)(J, J_d, e, zero, 1.0), want, rtol=1e-9)

@@ -74,7 +74,12 @@ def run_experiment(
         loop.stop()
 
 
-def _run(loop: ServoLoop, experiment: str, duration: float, progress) -> RunResult:
+def _run(
+    loop: ServoLoop,
+    experiment: str,
+    duration: float,
+    progress: Callable[[float], None] | None,
+) -> RunResult:
     p = loop.params
     # Physics runs in whole 1 ms substeps, so a period may be 33 ms rather than 1/30 s:
     # count time, not iterations.

@@ -58,7 +58,8 @@ class Kinematics:
                 f"the MJCF qpos order {mj_names}"
             )
         for j in range(1, m.njoints):
-            assert m.idx_qs[j] == j - 1 and m.nqs[j] == 1 and m.idx_vs[j] == j - 1
+            if not (m.idx_qs[j] == j - 1 and m.nqs[j] == 1 and m.idx_vs[j] == j - 1):
+                raise ValueError(f"{path}: joint {j} is not a 1-DOF joint in qpos order")
         self.camera_joints = [n for n in self.joint_names if n.startswith("cam_")]
         self.object_joints = [n for n in self.joint_names if n.startswith("obj_")]
         self.cam_idx = np.array([self.joint_names.index(n) for n in self.camera_joints])
