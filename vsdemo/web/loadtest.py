@@ -35,6 +35,24 @@ def subprotocol() -> str:
     return f"viser-v{viser.__version__}"
 
 
+def camera_message() -> bytes:
+    """The ``ViewerCameraMessage`` a browser sends on connecting (and when its view moves)."""
+    return msgspec.msgpack.encode(
+        {
+            "type": "ViewerCameraMessage",
+            "wxyz": (1.0, 0.0, 0.0, 0.0),
+            "position": (3.0, 3.0, 3.0),
+            "fov": 1.0,
+            "near": 0.01,
+            "far": 100.0,
+            "image_height": 800,
+            "image_width": 1280,
+            "look_at": (0.0, 0.0, 0.0),
+            "up_direction": (0.0, 0.0, 1.0),
+        }
+    )
+
+
 class WireClient:
     """A minimal viser websocket client in a background thread (for tests and scripts)."""
 
@@ -52,6 +70,9 @@ class WireClient:
         self._closed = threading.Event()
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
+        # viser counts a client as connected (and runs its GUI callbacks) only after the
+        # first camera message, which every browser sends at once.
+        self.ws.send(camera_message())
 
     def _read(self) -> None:
         try:
@@ -79,6 +100,7 @@ async def _client(url: str, until: float, counts: list[int]) -> None:
     import websockets
 
     async with websockets.connect(url, subprotocols=[subprotocol()], max_size=None) as ws:
+        await ws.send(camera_message())
         while True:
             left = until - time.monotonic()
             if left <= 0:

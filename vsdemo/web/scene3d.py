@@ -202,18 +202,43 @@ class Scene3D:
             thickness=0.0015,
         )
         self.near = False
+        self.set_view()
 
     # ------------------------------------------------------------------ updates
-    def set_view(self, snap: Telemetry) -> None:
-        """Point the initial (and "reset view") camera at the scene: between camera and plate."""
-        cam, plate = snap.cameras["left"].p, snap.plate.p
-        mid = 0.55 * plate + 0.45 * cam
+    def set_view(self) -> None:
+        """Aim the initial (and "reset view") viewer camera at the servo scene: from the side,
+        a little above, between the stereo head and the plate, at the model's nominal pose.
+
+        Done before any client connects: viser applies it to clients that connect later.
+        """
+        m, d = self._model, mujoco.MjData(self._model)
+        if m.nkey > 0:
+            mujoco.mj_resetDataKeyframe(m, d, 0)
+        mujoco.mj_kinematics(m, d)
+        try:
+            cam = d.cam_xpos[m.camera("left").id].copy()
+            plate = d.xpos[m.body("plate").id].copy()
+        except KeyError:
+            centre, extent = np.asarray(m.stat.center), float(m.stat.extent)
+            self.server.initial_camera.position = tuple(centre + extent * np.array([0, -1.5, 0.8]))
+            self.server.initial_camera.look_at = tuple(centre)
+            return
+        # From the side the camera arm does not reach into (its links swing toward the
+        # camera's right), a little above and toward the camera: the plate's face, the
+        # frustums and the cylinder between them are all in view.
         axis = plate - cam
-        side = np.cross(axis, [0.0, 0.0, 1.0])
+        dist = float(np.linalg.norm(axis))
+        fwd = axis / (dist + 1e-12)
+        side = np.cross([0.0, 0.0, 1.0], fwd)  # the camera's left, in the world
         side /= np.linalg.norm(side) + 1e-12
-        eye = mid + side * 1.45 * np.linalg.norm(axis) + np.array([0.0, 0.0, 0.75])
+        if m.njnt > 0 and "cam_link2" in [m.body(i).name for i in range(m.nbody)]:
+            elbow = d.xpos[m.body("cam_link2").id]
+            if (elbow - cam) @ side > 0:  # the arm is on that side: look from the other
+                side = -side
+        look = 0.55 * plate + 0.45 * cam
+        eye = look + 0.95 * dist * side - 0.35 * dist * fwd + np.array([0.0, 0.0, 0.55 * dist])
         self.server.initial_camera.position = tuple(eye)
-        self.server.initial_camera.look_at = tuple(mid)
+        self.server.initial_camera.look_at = tuple(look)
 
     def _set_marks(self, n: int) -> None:
         if n == self._marks:

@@ -130,7 +130,6 @@ class Session:
             image_shape=(240, 320),
             use_mjviser=use_mjviser,
         )
-        self._view_set = False
 
     # ------------------------------------------------------------------ building
     @staticmethod
@@ -214,7 +213,14 @@ class Session:
             else:
                 got = getattr(params, name)
                 if not _same(got, value):
-                    self.notify(f"{name} clamped to {got} (range in SPECS)")
+                    self.notify(f"{control.spec.label} clamped to {got}")
+            self._show(params)
+            return params
+
+    def apply_params(self, **changes: Any) -> Params:
+        """Several parameters at once through ``loop.set`` (lessons, scripts, tests)."""
+        with self._set_lock:
+            params = self.loop.set(**changes)
             self._show(params)
             return params
 
@@ -235,9 +241,7 @@ class Session:
         self._sync_pause()
 
     def start_lesson(self, lesson: lessons_mod.Lesson) -> None:
-        with self._set_lock:
-            params = self.loop.set(**lesson.setup)
-            self._show(params)
+        self.apply_params(**lesson.setup)
         self.loop.reset()
         self.loop.resume()
         if lesson.trigger:
@@ -278,9 +282,6 @@ class Session:
         snap = self.loop.snapshot()
         if snap is None:
             return
-        if not self._view_set:
-            self.scene.set_view(snap)
-            self._view_set = True
         new = snap is not self._last_snap
         self._last_snap = snap
         if new:
