@@ -247,11 +247,15 @@ def test_lesson_setup_goes_through_the_loop(app, client):
 def test_tilt_sweep_arrives_off_the_ui_thread(app):
     plots = app.session.plots
     wait_until(lambda: plots._sweep_y is not None, 60, "the β_min-vs-tilt sweep")
+    wait_until(lambda: len(plots.sweep.data[0]) > 100, 10, "the sweep drawn")
     x, y, yl, now = plots.sweep.data
     assert len(x) == len(y) == len(yl) == len(now) > 100
-    assert np.isfinite(now).sum() == 1
-    tilt = app.loop.params.tilt_deg
-    assert abs(x[np.isfinite(now)][0] - tilt) <= 0.051
+    assert all(np.isfinite(a).all() for a in (x, y, yl, now))  # uPlot breaks on NaN
+    assert np.all(np.diff(x) >= 0)
+    # the red cursor: one sample at the top of the locked axis, at the current tilt
+    lo, hi = plots.sweep.scales["y"]["range"]
+    assert now.max() == hi and (now < lo).sum() == len(now) - 1
+    assert x[np.argmax(now)] == pytest.approx(app.loop.params.tilt_deg)
 
 
 # ----------------------------------------------------------------------------- 3D scene

@@ -96,7 +96,7 @@ def draw_overlay(
         visible: (n,) which marks were found; defaults to the finite rows of ``xi``.
         trail: past measured marks (T, n, 2) px, oldest first, drawn as fading lines.
         title: a short label for the top-left corner (e.g. "left").
-        used: False greys the label to say this camera's features are not in ξ.
+        used: False greys the label: this camera's marks are not in ξ (features used).
         scale: the output is ``scale`` times the input size (nearest-neighbour upsampling for
             the pixels, anti-aliased vector drawing at full resolution).
     """
@@ -141,7 +141,7 @@ def draw_overlay(
         cv2.putText(out, str(i), (tx, ty), _FONT, font_scale, color, lw, cv2.LINE_AA)
 
     if title:
-        label = title if used else f"{title} (not in xi)"
+        label = title if used else f"{title} (not used)"
         color = (255, 255, 255) if used else (170, 170, 170)
         org = (int(4 * scale), int(13 * scale))
         cv2.putText(out, label, org, _FONT, 0.4 * scale, (0, 0, 0), lw + 1, cv2.LINE_AA)

@@ -156,7 +156,7 @@ def fmt(x: float, digits: int = 3) -> str:
         return "∞"
     if x == 0:
         return "0"
-    return f"{x:.{digits}g}" if abs(x) < 10**digits else f"{x:.0f}"
+    return f"{x:.0f}" if 10**digits <= abs(x) < 1e5 else f"{x:.{digits}g}"
 
 
 def fixed(x: float, decimals: int) -> str:
@@ -183,10 +183,23 @@ def time_constant(snap: tm.Telemetry, mu: float = MU) -> float:
     return (beta * beta + mu * mu) / (p.gain * beta * beta)
 
 
-def headline_html(snap: tm.Telemetry | None) -> str:
-    """β_min(J) in large type, the status chip and the status message."""
+def _notice_html(notice: str | None) -> str:
+    if not notice:
+        return ""
+    return (
+        "<div style='margin-top:3px;padding:2px 6px;background:#fff3cd;border-radius:4px;"
+        f"font-size:0.8em' data-testid='notice'>{html.escape(notice)}</div>"
+    )
+
+
+def headline_html(snap: tm.Telemetry | None, notice: str | None = None) -> str:
+    """β_min(J) in large type, the status chip, the status message and a recent notice
+    (a refused or clamped value, a failed action)."""
     if snap is None:
-        return "<div style='padding:8px;color:#6c757d'>waiting for the servo loop…</div>"
+        return (
+            "<div style='padding:8px;color:#6c757d'>waiting for the servo loop…</div>"
+            + _notice_html(notice)
+        )
     status = snap.status
     color = _STATUS_COLORS.get(status, "#333")
     beta_color = "#d62828" if status == tm.NEAR_SINGULAR else "#1d3557"
@@ -194,7 +207,9 @@ def headline_html(snap: tm.Telemetry | None) -> str:
     return f"""
 <div style="font-family:system-ui,sans-serif;line-height:1.15" data-testid="headline">
   <div style="display:flex;align-items:center;justify-content:space-between">
-    <span style="font-size:0.9em;color:#555">β<sub>min</sub>(J) · smallest singular value</span>
+    <span style="font-size:0.9em;color:#555;white-space:nowrap"
+      title="the smallest singular value of the stacked Jacobian J (eq. 12)"
+      >β<sub>min</sub>(J)</span>
     <span data-testid="status" style="background:{color};color:white;border-radius:10px;
       padding:1px 9px;font-size:0.85em;font-weight:600;white-space:nowrap"
       >{html.escape(status)}</span>
@@ -203,25 +218,19 @@ def headline_html(snap: tm.Telemetry | None) -> str:
     font-variant-numeric:tabular-nums;letter-spacing:-0.02em">{fmt(snap.beta_min_J, 4)}</div>
   <div style="font-size:0.8em;color:{color};white-space:nowrap;overflow:hidden;
     text-overflow:ellipsis" title="{msg}">{msg}</div>
+  {_notice_html(notice)}
 </div>"""
 
 
 def details_html(
     snap: tm.Telemetry | None,
     *,
-    notice: str | None = None,
     elbow_deg: float | None = None,
     near_mm: float = 5.0,
 ) -> str:
     """The other numbers: β_min(L), β_min(J_d), ER, errors, τ, cylinder distance, rates."""
-    notice_html = (
-        f"<div style='margin-top:4px;padding:3px 6px;background:#fff3cd;border-radius:4px;"
-        f"font-size:0.85em' data-testid='notice'>{html.escape(notice)}</div>"
-        if notice
-        else ""
-    )
     if snap is None:
-        return notice_html
+        return ""
     rows = [
         ("β<sub>min</sub>(L) image Jacobian", fmt(snap.beta_min_L)),
         ("β<sub>min</sub>(J<sub>d</sub>) at the goal", fmt(snap.beta_min_J_d)),
@@ -247,7 +256,6 @@ def details_html(
     return f"""
 <div style="font-family:system-ui,sans-serif;line-height:1.3" data-testid="details">
   <table style="width:100%;font-size:0.85em;border-collapse:collapse">{table}</table>
-  {notice_html}
 </div>"""
 
 
@@ -263,6 +271,15 @@ def _series(label: str, stroke: str, *, dash: Sequence[float] | None = None, wid
     return s
 
 
+def log10(x: np.ndarray, floor: float = 1e-9) -> np.ndarray:
+    """log₁₀ for the β plots. uPlot's axis labels keep 3 decimals, so β = 4e-7 would read
+    "0" on a linear axis; its logarithm reads −6.4. Exact zeros are floored (the notch
+    stays visible), NaN stays NaN (a gap)."""
+    x = np.asarray(x, dtype=float)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isnan(x), np.nan, np.log10(np.maximum(x, floor)))
+
+
 def _tidy(x: np.ndarray, decimals: int) -> np.ndarray:
     """Round away float dust (1e-13 px) so uPlot's axis does not zoom into it."""
     return np.round(np.asarray(x, dtype=float), decimals) + 0.0
@@ -272,16 +289,43 @@ def _empty(k: int) -> tuple[np.ndarray, ...]:
     return tuple(np.zeros(2) for _ in range(k))
 
 
+def finite_rows(*cols: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The rows where every column is finite.
+
+    viser hands uPlot Float64Arrays, and uPlot's linear auto-range takes NaN as a number:
+    one NaN (a mark lost for a frame) and the whole chart stays blank. Gaps therefore
+    become straight lines instead.
+    """
+    ok = np.ones(len(cols[0]), bool)
+    for c in cols:
+        ok &= np.isfinite(c)
+    return tuple(np.asarray(c)[ok] for c in cols)
+
+
+def _feature_series(n: int) -> tuple[uplot.Series, ...]:
+    out = [_X]
+    for i in range(n):
+        out.append(_series(f"u{i}", MARK_HEX[i]))
+        out.append(_series(f"v{i}", MARK_HEX[i], dash=(5, 3)))
+    return tuple(out)
+
+
 class Plots:
-    """The Plots tab: histories of β_min and the errors, and the β_min-vs-tilt curve."""
+    """The Plots tab: histories of β_min and the errors, and the β_min-vs-tilt curve.
 
-    FEATURE_MARKS = 5
+    Every array sent is free of NaN (see ``finite_rows``); β is drawn as log₁₀ β because
+    uPlot's axis labels keep three decimals.
+    """
 
-    def __init__(self, gui: viser.GuiApi) -> None:
+    def __init__(self, gui: viser.GuiApi, marks: int = 5) -> None:
         self.beta = gui.add_uplot(
             _empty(3),
-            (_X, _series("β_min(J)", "#1d3557", width=2), _series("β_min(L)", "#8d99ae")),
-            title="β_min over time",
+            (
+                _X,
+                _series("log₁₀ β_min(J)", "#1d3557", width=2),
+                _series("log₁₀ β_min(L)", "#8d99ae"),
+            ),
+            title="log₁₀ β_min over time",
             scales=_SCALES,
             aspect=1.6,
         )
@@ -289,26 +333,18 @@ class Plots:
             _empty(4),
             (
                 uplot.Series(label="tilt (°)"),
-                _series("β_min(J_d)", "#1d3557", width=2),
-                _series("β_min(L_d)", "#8d99ae", dash=(6, 3)),
-                uplot.Series(
-                    label="now",
-                    stroke="#d62828",
-                    width=0,
-                    points=uplot.Series_Points(show=True, size=10, fill="#d62828"),
-                ),
+                _series("log₁₀ β_min(J_d)", "#1d3557", width=2),
+                _series("log₁₀ β_min(L_d)", "#8d99ae", dash=(6, 3)),
+                _series("now", "#d62828", width=2),
             ),
             title="β_min at the goal vs camera tilt (computing…)",
-            scales={"x": uplot.Scale(time=False), "y": uplot.Scale(distr=3, log=10)},
+            scales=_SCALES,
             aspect=1.4,
         )
-        feat_series = [_X]
-        for i in range(self.FEATURE_MARKS):
-            feat_series.append(_series(f"u{i}", MARK_HEX[i]))
-            feat_series.append(_series(f"v{i}", MARK_HEX[i], dash=(5, 3)))
+        self._marks = marks
         self.features = gui.add_uplot(
-            _empty(1 + 2 * self.FEATURE_MARKS),
-            tuple(feat_series),
+            _empty(1 + 2 * marks),
+            _feature_series(marks),
             title="ξ − ξ_d per mark, left camera (px; dashed: v) cf. Figs. 5–7",
             scales=_SCALES,
             legend=uplot.Legend(show=False),
@@ -336,52 +372,91 @@ class Plots:
         self._sweep_x: np.ndarray | None = None
         self._sweep_y: np.ndarray | None = None
         self._sweep_l: np.ndarray | None = None
+        self._sweep_range: tuple[float, float] | None = None
+
+    @staticmethod
+    def _set(handle: Any, cols: tuple[np.ndarray, ...]) -> None:
+        if len(cols[0]) >= 2:
+            handle.data = cols
 
     def update_history(self, history: Sequence[tm.Telemetry], max_points: int = 300) -> None:
+        """Redraw the time plots from ``history`` (oldest first). Call inside atomic()."""
         if len(history) < 2:
             return
         step = max(1, len(history) // max_points)
         h = history[::step]
         t = np.array([s.t for s in h])
         r = _tidy
-        self.beta.data = (
-            t,
-            np.array([s.beta_min_J for s in h]),
-            np.array([s.beta_min_L for s in h]),
+        self._set(
+            self.beta,
+            finite_rows(
+                t,
+                log10(np.array([s.beta_min_J for s in h])),
+                log10(np.array([s.beta_min_L for s in h])),
+            ),
         )
         err = r(np.array([s.position_error_mm for s in h]), 3)
-        self.error3d.data = (t, err[:, 0], err[:, 1], err[:, 2])
-        self.image_error.data = (t, r(np.array([s.image_error_px for s in h]), 3))
-        feats = np.full((len(h), 2 * self.FEATURE_MARKS), np.nan)
-        for k, s in enumerate(h):
-            e = s.xi["left"] - s.xi_d["left"]
-            m = min(len(e), self.FEATURE_MARKS)
-            feats[k, 0 : 2 * m : 2] = e[:m, 0]
-            feats[k, 1 : 2 * m : 2] = e[:m, 1]
-        self.features.data = (t, *r(feats, 3).T)
+        self._set(self.error3d, finite_rows(t, err[:, 0], err[:, 1], err[:, 2]))
+        self._set(self.image_error, finite_rows(t, r(np.array([s.image_error_px for s in h]), 3)))
+        n = int(h[-1].params.marks)
+        rows = [(s.t, s.xi["left"] - s.xi_d["left"]) for s in h if len(s.xi["left"]) == n]
+        if n != self._marks:
+            self.features.series = _feature_series(n)
+            self._marks = n
+        if len(rows) >= 2:
+            tf = np.array([t_ for t_, _ in rows])
+            e = r(np.stack([e_.reshape(-1) for _, e_ in rows]), 3)  # u0 v0 u1 v1 …
+            self._set(self.features, finite_rows(tf, *e.T))
+        else:
+            self.features.data = _empty(1 + 2 * n)
 
     def set_sweep(
         self, tilts: np.ndarray, beta_J: np.ndarray, beta_L: np.ndarray, key: tuple
     ) -> None:
         marks, distance, features = key
-        self._sweep_x = np.asarray(tilts, float)
-        self._sweep_y = np.asarray(beta_J, float)
-        self._sweep_l = np.asarray(beta_L, float)
+        x, y, yl = finite_rows(
+            np.asarray(tilts, float), log10(np.asarray(beta_J)), log10(np.asarray(beta_L))
+        )
+        self._sweep_x, self._sweep_y, self._sweep_l = x, y, yl
+        self._key = key
         self.sweep.title = (
             f"β_min at the goal vs tilt: {marks} marks, {distance:.2f} m, features {features}"
         )
+        if len(x) >= 2:
+            lo = math.floor(2 * float(min(y.min(), yl.min()))) / 2 - 0.25
+            hi = math.ceil(2 * float(max(y.max(), yl.max()))) / 2 + 0.25
+            self._sweep_range = (lo, hi)
+            # a locked y axis: the "now" cursor below dips out of it
+            self.sweep.scales = {
+                "x": uplot.Scale(time=False),
+                "y": uplot.Scale(auto=False, range=(lo, hi)),
+            }
 
     def sweep_pending(self, key: tuple) -> None:
         marks, _distance, _features = key
         self.sweep.title = f"β_min at the goal vs tilt: {marks} marks (computing…)"
 
     def mark_tilt(self, tilt: float) -> None:
-        """Redraw the sweep with the current tilt marked (nearest grid point)."""
-        x, y, yl = self._sweep_x, self._sweep_y, self._sweep_l
-        if x is None or y is None or yl is None or len(x) < 2:
+        """Redraw the sweep with a vertical red cursor at the current tilt.
+
+        uPlot's aligned data cannot hold a lone point without NaN elsewhere, so the
+        cursor is a series that runs below the locked y range everywhere and rises to the
+        top at three samples inserted at ``tilt`` (the curves are interpolated there).
+        """
+        x, y, yl, rng = self._sweep_x, self._sweep_y, self._sweep_l, self._sweep_range
+        if x is None or y is None or yl is None or rng is None or len(x) < 2:
             return
-        now = np.full_like(y, np.nan)
-        i = int(np.argmin(np.abs(x - tilt)))
-        now[i] = y[i]
-        # log axis: clip exact zeros so the notch shows instead of vanishing
-        self.sweep.data = (x, np.maximum(y, 1e-9), np.maximum(yl, 1e-9), now)
+        lo, hi = rng
+        tilt = float(np.clip(tilt, x[0], x[-1]))
+        i = int(np.searchsorted(x, tilt))
+        X = np.insert(x, i, [tilt] * 3)
+        Y = np.insert(y, i, [np.interp(tilt, x, y)] * 3)
+        YL = np.insert(yl, i, [np.interp(tilt, x, yl)] * 3)
+        now = np.full(len(X), lo - 10.0)
+        now[i + 1] = hi
+        self.sweep.data = (X, Y, YL, now)
+        marks, distance, features = self._key
+        self.sweep.title = (
+            f"log₁₀ β_min at the goal vs tilt: {marks} marks, {distance:.2f} m "
+            f"({features}); now {tilt:+.2f}°: β_min(J_d) = {10 ** Y[i]:.2g}"
+        )

@@ -236,7 +236,7 @@ class Scene3D:
             if (elbow - cam) @ side > 0:  # the arm is on that side: look from the other
                 side = -side
         look = 0.55 * plate + 0.45 * cam
-        eye = look + 0.95 * dist * side - 0.35 * dist * fwd + np.array([0.0, 0.0, 0.55 * dist])
+        eye = look + 0.9 * dist * side + 0.25 * dist * fwd + np.array([0.0, 0.0, 0.45 * dist])
         self.server.initial_camera.position = tuple(eye)
         self.server.initial_camera.look_at = tuple(look)
 

@@ -113,7 +113,7 @@ class Session:
             self.buttons = self._add_buttons(gui)
             self.controls: dict[str, Control] = add_controls(gui, params)
         with tabs.add_tab("Plots", viser.Icon.CHART_LINE):
-            self.plots = Plots(gui)
+            self.plots = Plots(gui, marks=params.marks)
         with tabs.add_tab("Guide", viser.Icon.SCHOOL):
             self.lesson_buttons = self._add_lessons(gui, params.distance_m)
         gui.main_panel.dock_right()
@@ -287,15 +287,16 @@ class Session:
         if new:
             self._push_frame(snap, frustum_images=(k % 2 == 0))
         if k % 2 == 0:
-            head = headline_html(snap)
-            details = details_html(snap, notice=self.notice(), elbow_deg=self.elbow_deg(snap))
+            head = headline_html(snap, self.notice())
+            details = details_html(snap, elbow_deg=self.elbow_deg(snap))
             if head != self._last_html[0]:
                 self.headline.content = head
             if details != self._last_html[1]:
                 self.details.content = details
             self._last_html = (head, details)
         if k % 5 == 0 and new:
-            self.plots.update_history(self.loop.history(20.0))
+            with self.server.atomic():  # series and data of a re-shaped plot land together
+                self.plots.update_history(self.loop.history(20.0))
         self._update_sweep(snap.params)
 
     def _push_frame(self, snap: tm.Telemetry, frustum_images: bool) -> None:
@@ -351,8 +352,10 @@ class Session:
                 self.notify(f"tilt sweep failed: {exc}")
             else:
                 assert self._sweep_future_key is not None
-                self.plots.set_sweep(SWEEP_TILTS, beta_J, beta_L, self._sweep_future_key)
-                self._marked_tilt = None
+                with self.server.atomic():
+                    self.plots.set_sweep(SWEEP_TILTS, beta_J, beta_L, self._sweep_future_key)
+                    self.plots.mark_tilt(float(params.tilt_deg))
+                self._marked_tilt = float(params.tilt_deg)
         tilt = float(params.tilt_deg)
         if self._marked_tilt != tilt and self._sweep_future is None:
             self.plots.mark_tilt(tilt)
