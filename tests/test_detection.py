@@ -9,11 +9,7 @@ import pytest
 from vsdemo.detect import detect_marks
 from vsdemo.marks import mark_radii
 from vsdemo.plant import Plant
-
-try:
-    from vsdemo.stereo import projection_matrix, triangulate
-except ImportError:  # pragma: no cover - the math core may not be there yet
-    projection_matrix = triangulate = None
+from vsdemo.stereo import projection_matrix, triangulate
 
 
 @pytest.fixture(scope="module", params=[False, True], ids=["no-aa", "aa"])

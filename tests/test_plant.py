@@ -7,15 +7,8 @@ import pytest
 
 from vsdemo.camera import in_view
 from vsdemo.marks import mark_radii
-from vsdemo.plant import (
-    MARK_GEOMS,
-    PLATE_CORNERS,
-    Plant,
-    SceneError,
-    load_scene,
-    min_jerk,
-    resolve_scene,
-)
+from vsdemo.plant import Plant, SceneError, load_scene, min_jerk, resolve_scene
+from vsdemo.scene import MARK_GEOMS, PLATE_CORNERS
 
 
 @pytest.fixture(scope="module", params=["dual_arm", "free_camera"])
