@@ -89,24 +89,26 @@ the camera shakes: noise is amplified by up to ER = 1/β_min (eq. 12).
         Lesson(
             "3 · Stereo depth vs desired depth",
             """
-**Do.** Press *Set up*: 5 marks, depth from **stereo**, a vertical step. When it has
-settled, set **depth source** to `desired` and step again; then `true`, the reference.
+**Do.** Press *Set up*: 5 marks, depth from **stereo**, and the law `pinv-current`, which
+uses the Jacobian at the *current* pose (so depth matters). Move **camera distance** from
+1.00 to 0.80 m and watch the 3D-error plot. Press *Reset*, choose **depth source**
+`desired`, and repeat; then `true`, the reference.
 
 **Watch.** Eq. (6) needs each mark's depth Z. Stereo triangulates it from both images at
-every frame, so J is the exact Jacobian wherever the camera is and the response matches
-`true`. The conventional shortcut freezes Z at the desired pose: harmless near the goal,
-but during a large step that Jacobian is wrong. Compare β_min(J), the
-image-error and 3D-error plots and the settling time.
+every frame, so its J is the exact one wherever the camera is: the response is the same as
+with `true`. `desired` freezes Z at the goal: while the camera is still 200 mm off in
+depth, J's translation columns are wrong by a quarter and the path and timing change.
+With the paper's law `transpose-desired`, J_d is computed once at the goal and the depth
+of the current view never enters: all three choices give the same response. Try it.
 """,
             setup={
                 "marks": 5,
                 "features": "both",
                 "depth": "stereo",
-                "law": "transpose-desired",
+                "law": "pinv-current",
                 "tilt_deg": 8.0,
                 "distance_m": 1.0,
             },
-            trigger="vertical-step",
         ),
         Lesson(
             "4 · The robot's own singularity",

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import resource
 import statistics
 import subprocess
 import sys
@@ -155,14 +156,22 @@ def _sample(loop: Any, app: Any, seconds: float) -> dict[str, float]:
 
 
 def measure(
-    clients: int = 30, seconds: float = 10.0, camera: str = "analytic", scene: str = "dual_arm"
+    clients: int = 30,
+    seconds: float = 10.0,
+    camera: str = "analytic",
+    scene: str = "dual_arm",
+    vision_hz: float = 30.0,
 ) -> dict[str, Any]:
-    """Loop and UI rates with 0 and with ``clients`` connected clients."""
+    """Loop and UI rates with 0 and with ``clients`` connected clients.
+
+    The loop runs in real time, so at the default 30 Hz it has headroom; ``vision_hz=120``
+    asks for more than this machine can do and shows whether the clients eat into it.
+    """
     from ..loop import ServoLoop
     from ..params import Params
     from .server import WebApp
 
-    loop = ServoLoop(scene, Params(camera=camera))
+    loop = ServoLoop(scene, Params(camera=camera, vision_hz=vision_hz))
     loop.start()
     app = WebApp(loop, port=0)
     try:
@@ -187,6 +196,10 @@ def measure(
         loaded = _sample(loop, app, seconds)
         out, _ = proc.communicate(timeout=seconds + 30)
         received = json.loads(out.strip().splitlines()[-1]) if out.strip() else {}
+        # The clients share this machine's cores (in class they are other machines): say
+        # how much CPU they took, so a drop in loop rate can be read against it.
+        child = resource.getrusage(resource.RUSAGE_CHILDREN)
+        received["client_cpu_cores"] = (child.ru_utime + child.ru_stime) / (seconds + 3.0)
         return {
             "camera": camera,
             "vision_hz": loop.params.vision_hz,
@@ -204,6 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--clients", type=int, default=30)
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--camera", default="analytic", choices=["analytic", "rendered"])
+    ap.add_argument("--vision-hz", type=float, default=30.0, help="the loop's vision rate")
     ap.add_argument("--connect", help=argparse.SUPPRESS)  # the client-side subprocess
     args = ap.parse_args(argv)
     if not 0 <= args.clients <= 500 or not 0 < args.seconds <= 600:
@@ -212,7 +226,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.connect:
         print(json.dumps(run_clients(args.connect, args.clients, args.seconds)))
         return 0
-    print(json.dumps(measure(args.clients, args.seconds, args.camera), indent=2))
+    result = measure(args.clients, args.seconds, args.camera, vision_hz=args.vision_hz)
+    print(json.dumps(result, indent=2))
     return 0
 
 

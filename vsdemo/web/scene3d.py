@@ -16,6 +16,7 @@ import copy
 import math
 from typing import Any
 
+import cv2
 import mujoco
 import numpy as np
 import viser
@@ -181,7 +182,7 @@ class Scene3D:
                 color=FRUSTUM_COLORS[cam],
                 image=blank,
                 format="jpeg",
-                jpeg_quality=70,
+                jpeg_quality=75,
                 cast_shadow=False,
             )
             self.ghosts[cam] = scene.add_camera_frustum(
@@ -202,6 +203,8 @@ class Scene3D:
             thickness=0.0015,
         )
         self.near = False
+        self._poses: dict[int, Pose] = {}
+        self._rays: NDArray | None = None
         self.set_view()
 
     # ------------------------------------------------------------------ updates
@@ -235,7 +238,7 @@ class Scene3D:
             elbow = d.xpos[m.body("cam_link2").id]
             if (elbow - cam) @ side > 0:  # the arm is on that side: look from the other
                 side = -side
-        look = 0.55 * plate + 0.45 * cam
+        look = 0.62 * plate + 0.38 * cam
         eye = look + 0.9 * dist * side + 0.25 * dist * fwd + np.array([0.0, 0.0, 0.45 * dist])
         self.server.initial_camera.position = tuple(eye)
         self.server.initial_camera.look_at = tuple(look)
@@ -253,7 +256,7 @@ class Scene3D:
     def update_pose(self, snap: Telemetry) -> None:
         """Move everything to ``snap`` (no images). Call inside ``server.atomic()``."""
         q = np.asarray(snap.q, float)
-        if self.robot is not None and (self._q is None or not np.array_equal(q, self._q)):
+        if self.robot is not None and (self._q is None or _moved(q, self._q)):
             n = min(len(q), self._model.nq)
             self._data.qpos[:n] = q[:n]
             mujoco.mj_kinematics(self._model, self._data)
@@ -262,8 +265,7 @@ class Scene3D:
 
         n = int(snap.params.marks)
         self._set_marks(n)
-        self.plate.position = snap.plate.p
-        self.plate.wxyz = wxyz(snap.plate.R)
+        self._place(self.plate, snap.plate)
 
         near = n == 3 and abs(snap.cylinder_distance_mm) < NEAR_CYLINDER_MM
         self.cylinder.visible = n == 3 and not near
@@ -282,15 +284,34 @@ class Scene3D:
                 pts[i, 0], pts[i, 1] = c, P
             else:
                 pts[i, 0] = pts[i, 1] = c
-        self.rays.points = pts
+        if self._rays is None or _moved(pts, self._rays):
+            self.rays.points = pts
+            self._rays = pts
 
-    def update_images(self, images: dict[str, NDArray[np.uint8]]) -> None:
+    def update_images(self, images: dict[str, NDArray[np.uint8]], scale: float = 0.5) -> None:
+        """Show the camera images in the frustums, at ``scale`` of their size: a frustum is
+        small on screen, and every byte goes to every client."""
         for cam in CAMS:
             img = images.get(cam)
             if img is not None:
+                if scale != 1.0:
+                    h, w = img.shape[:2]
+                    size = (max(1, round(w * scale)), max(1, round(h * scale)))
+                    img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
                 self.frustums[cam].image = img
 
-    @staticmethod
-    def _place(node: Any, pose: Pose) -> None:
+    def _place(self, node: Any, pose: Pose) -> None:
+        """Move ``node`` to ``pose`` unless it is already there: a message that changes
+        nothing still goes to every client."""
+        last = self._poses.get(id(node))
+        if last is not None and not _moved(pose.p, last.p) and not _moved(pose.R, last.R):
+            return
         node.position = pose.p
         node.wxyz = wxyz(pose.R)
+        self._poses[id(node)] = pose
+
+
+def _moved(a: NDArray, b: NDArray, tol: float = 1e-6) -> bool:
+    """Whether two poses / configurations differ by more than ``tol`` (m, rad) anywhere."""
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape != b.shape or bool(np.max(np.abs(a - b), initial=0.0) > tol)
