@@ -65,8 +65,15 @@ def capture(
             if tab != "Control":
                 page.get_by_role("tab", name=tab).click()
             if step:
+                time.sleep(1.0)  # let the page settle into its frame rate first
                 loop.trigger("vertical-step")
-            time.sleep(settle_s)  # a screenshot of motion: fixed time by intent, not a test
+                t_end = time.monotonic() + 10.0
+                while time.monotonic() < t_end:  # wait for the step to be under way
+                    snap = loop.snapshot()
+                    if snap is not None and snap.position_error_norm_mm > 20.0:
+                        break
+                    time.sleep(0.02)
+            time.sleep(settle_s)  # a picture of motion: a fixed delay by intent, not a test
             out.parent.mkdir(parents=True, exist_ok=True)
             page.screenshot(path=str(out))
             ctx.close()
