@@ -172,7 +172,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         prog="app.py", description="vsdemo: a browser app teaching image-based visual servoing"
     )
     add_serve_arguments(parser)
-    args = parser.parse_args(None if argv is None else list(argv))
+    return run(parser.parse_args(None if argv is None else list(argv)))
+
+
+def run(args: argparse.Namespace) -> int:
+    """``main`` for arguments already parsed by a parser that ``add_serve_arguments`` set
+    up (e.g. the ``vsdemo serve`` subcommand)."""
     if not 0 <= args.port <= 65535:
         print(f"error: --port {args.port} is not a port number", file=sys.stderr)
         return 2
