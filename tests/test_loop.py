@@ -227,6 +227,8 @@ def test_cli_bad_input_exits_2(tmp_path):
     assert r.returncode == 2 and str(bad) in r.stderr
     r = run_cli("run", "--scene", str(tmp_path / "missing.xml"), "--duration", "2")
     assert r.returncode == 2 and "missing.xml" in r.stderr
+    r = run_cli("serve", "--port", "0", "--scene", str(bad))  # the app's options, via the CLI
+    assert r.returncode == 2 and str(bad) in r.stderr
     cases = [
         (["--gain", "-5"], "--gain"),
         (["--tilt", "40"], "--tilt 40"),

@@ -21,6 +21,7 @@ from .params import (
     default_gain,
     updated,
 )
+from .web import add_serve_arguments  # cheap: viser loads only when an app is built
 
 #: Parameter names whose command-line flag differs from the name.
 FLAGS = {"tilt_deg": "--tilt", "distance_m": "--distance"}
@@ -192,16 +193,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
-    from .web import main as web_main
+    from .web import run
 
-    return web_main(args.serve_argv)
+    return run(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="vsdemo", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    serve = sub.add_parser("serve", help="the browser app (same as python app.py)", add_help=False)
-    serve.add_argument("serve_argv", nargs=argparse.REMAINDER)
+    serve = sub.add_parser("serve", help="the browser app (same as python app.py)")
+    add_serve_arguments(serve)
     serve.set_defaults(func=cmd_serve)
     run = sub.add_parser("run", help="run an experiment headless")
     _add_run_arguments(run)
