@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import telemetry as tm
-from .camera import in_view
+from .camera import in_view, project
 from .control import gain_matrix, get_law, saturate
 from .detect import detect_marks
 from .features import beta_min, distance_to_cylinder, singular_cylinder
@@ -84,6 +84,7 @@ class ServoLoop:
         self._history: collections.deque[Telemetry] = collections.deque()
         self._error: str | None = None
         self._notice = ("", 0.0)
+        self._K_cache: tuple[Any, Any] = (None, None)
         self._reset()
 
     # ----------------------------------------------------------------- public API
@@ -274,6 +275,15 @@ class ServoLoop:
         with self._lock:
             self._history.clear()
 
+    def _gain(self, view: DesiredView, p: Params) -> Array | float:
+        """K for the law: the constant matrix of ``gain_matrix`` for the transpose laws."""
+        if not p.law.startswith("transpose"):
+            return p.gain
+        key = (id(view), p.gain)
+        if self._K_cache[0] != key:  # constant while the goal and k are
+            self._K_cache = (key, gain_matrix(view.J_d, p.gain))
+        return self._K_cache[1]
+
     def _say(self, text: str) -> None:
         """A one-off notice for the status line."""
         log.info(text)
@@ -290,8 +300,8 @@ class ServoLoop:
             for cam in CAMERAS:
                 xi[cam], visible[cam] = detect_marks(images[cam], n)
         else:
-            truth = plant.true_marks_uv(n)
             Z = plant.true_marks_camera(n)
+            truth = {cam: project(Z[cam], plant.K) for cam in CAMERAS}
             r_px = plant.K[0, 0] * mark_radii(n)
             for cam in CAMERAS:
                 # A mark counts as seen only when its whole disc is inside the image.
@@ -346,7 +356,7 @@ class ServoLoop:
             f = plant.K[0, 0]
             xi = np.concatenate([m.xi[c].reshape(-1) for c in cams]) / f
             xi_d = np.concatenate([view.xi_d[c].reshape(-1) for c in cams]) / f
-            K = gain_matrix(view.J_d, p.gain) if p.law.startswith("transpose") else p.gain
+            K = self._gain(view, p)
             qdot = saturate(get_law(p.law)(J, view.J_d, xi, xi_d, K), plant.velocity_limits)
             if not view.reachable:
                 status, message = tm.OUT_OF_REACH, "the goal is out of the arm's reach"

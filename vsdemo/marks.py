@@ -10,6 +10,8 @@ Each mark has its own radius so that detection can tell which mark is which (DES
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -39,6 +41,11 @@ def plate_marks(n: int, triangle_angle: float = TRIANGLE_ANGLE) -> NDArray[np.fl
     n = 4: a square with 120 mm edges. n = 5: the square plus its centre raised 60 mm.
     """
     _check(n)
+    return _plate_marks(n, float(triangle_angle)).copy()
+
+
+@lru_cache(maxsize=16)
+def _plate_marks(n: int, triangle_angle: float) -> NDArray[np.float64]:
     if n == 3:
         r = EDGE / np.sqrt(3.0)  # circumradius, 69.28 mm
         a = triangle_angle + np.radians([0.0, 120.0, 240.0])
