@@ -398,3 +398,15 @@ def test_figures_and_bench_commands(tmp_path):
     assert set(b["stages_ms"]) >= {"render_both_cameras", "detect_both_images", "triangulate"}
     assert all(v > 0 for v in b["stages_ms"].values())
     assert b["rendered_loop_hz"] > 0 and b["analytic_real_time_factor"] > 0
+
+
+def test_rendering_failure_falls_back_to_the_analytic_camera(monkeypatch):
+    loop = ServoLoop(params=Params(camera="rendered"))
+
+    def no_gl():
+        raise RuntimeError("EGL_BAD_DISPLAY")
+
+    monkeypatch.setattr(loop.plant, "render", no_gl)
+    s = loop.step()
+    assert s.params.camera == "analytic" and "EGL_BAD_DISPLAY" in s.message
+    assert s.status in (tm.TRACKING, tm.CONVERGED) and s.images["left"].shape == (240, 320, 3)

@@ -295,8 +295,16 @@ class ServoLoop:
         p, plant = self._params, self.plant
         xi: dict[str, Array] = {}
         visible: dict[str, NDArray[np.bool_]] = {}
+        rendered = None
         if p.camera == "rendered":
-            images = dict(zip(CAMERAS, plant.render(), strict=True))
+            try:
+                rendered = plant.render()
+            except Exception as exc:  # no GL here: keep teaching with the analytic camera
+                log.warning("rendering failed, switching to the analytic camera: %s", exc)
+                self._params = p = replace(p, camera="analytic")
+                self._say(f"rendering unavailable ({type(exc).__name__}: {exc}); analytic camera")
+        if rendered is not None:
+            images = dict(zip(CAMERAS, rendered, strict=True))
             for cam in CAMERAS:
                 xi[cam], visible[cam] = detect_marks(images[cam], n)
         else:

@@ -126,7 +126,7 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     )
     parser.add_argument(
         "--camera",
-        default=Params.camera,
+        default="rendered",  # the real pipeline; the loop falls back to analytic without GL
         choices=[str(c) for c in SPECS["camera"].choices or ()],
         help="rendered: MuJoCo images + OpenCV detection; analytic: exact projection (faster)",
     )
