@@ -308,3 +308,19 @@ def test_lan_addresses_are_plain_ipv4():
     for a in lan_addresses():
         parts = a.split(".")
         assert len(parts) == 4 and all(p.isdigit() for p in parts) and not a.startswith("127.")
+
+
+def test_a_loop_exception_shows_in_the_ui_and_reset_recovers(app, monkeypatch):
+    loop, s = app.loop, app.session
+    real_step = loop.plant.step
+
+    def broken(qdot, period):
+        raise RuntimeError("servo amplifier fault")
+
+    monkeypatch.setattr(loop.plant, "step", broken)
+    wait_until(lambda: "servo amplifier fault" in s.headline.content, 10, "the error in the UI")
+    assert "error" in s.headline.content and app.server is not None
+    monkeypatch.setattr(loop.plant, "step", real_step)
+    loop.reset()
+    wait_until(lambda: "servo amplifier fault" not in s.headline.content, 10, "recovery")
+    assert loop.running
