@@ -17,17 +17,8 @@ import pytest
 
 from vsdemo.params import Params
 
-CHROMIUM = "/usr/bin/chromium"
-ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
+# One list of Chromium flags (DESIGN §3) for this test and the screenshot script.
+from vsdemo.web.screenshot import ARGS, CHROMIUM
 
 
 def _require_browser() -> None:
