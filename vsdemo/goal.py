@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .camera import project, twist_transform, world_to_camera
-from .features import beta_min, image_jacobian
+from .features import beta_min, image_jacobian, stack
 from .kinematics import CAMERAS
 from .params import Params
 from .plant import Plant
@@ -38,16 +38,11 @@ def stacked_jacobian(
     other camera's rows go through ``twist_transform`` so both cameras see the same twist.
     """
     kin, f = plant.kin, plant.K[0, 0]
-    R_lr, p_lr = kin.stereo_extrinsics(q)  # rigid: the right camera in the left frame
-    rows_J, rows_L = [], []
-    for cam in cams:
-        L = image_jacobian(xi[cam], Z[cam], plant.K) / f
-        rows_J.append(L @ kin.camera_jacobian(q, cam))
-        if cam == cams[0]:
-            rows_L.append(L)
-        else:  # cams == ("left", "right")
-            rows_L.append(L @ twist_transform(R_lr, p_lr))
-    return np.vstack(rows_J), np.vstack(rows_L)
+    L = [image_jacobian(xi[cam], Z[cam], plant.K) / f for cam in cams]
+    J = stack(L, [kin.camera_jacobian(q, cam) for cam in cams])
+    # The image rows as twists of the first camera: the rig is rigid (eq. 13 across cameras).
+    to_first = [np.eye(6)] + [twist_transform(*kin.stereo_extrinsics(q))] * (len(cams) - 1)
+    return J, stack(L, to_first)
 
 
 @dataclass(frozen=True)
