@@ -200,3 +200,29 @@ def test_bad_images():
         detect_marks(np.zeros((4, 4, 4, 4), np.uint8), 3)
     with pytest.raises(ValueError):
         detect_marks(blank, 6)
+
+
+@pytest.mark.parametrize("n", [3, 4, 5])
+def test_a_hidden_mark_is_missing_never_misplaced(plant, n):
+    # Something white in front of one mark (a hand, a sticker): it simply is not there.
+    plant.reset()
+    plant.set_layout(n)
+    left, _ = plant.render()
+    truth = plant.true_marks_uv(n)["left"]
+    r_px = plant.K[0, 0] * mark_radii(n) + 3  # f/Z·R with Z ≈ 1 m, plus the blurred rim
+    mid = np.round(0.5 * (truth[0] + truth[1])).astype(int)  # plate between two marks
+    level = int(np.median(left[mid[1] - 1 : mid[1] + 2, mid[0] - 1 : mid[0] + 2]))
+    named = 0
+    for k in range(n):
+        img = left.copy()
+        u, v = truth[k]
+        cv2.circle(img, (round(u), round(v)), int(r_px[k]), (level,) * 3, thickness=-1)
+        uv, visible = detect_marks(img, n)
+        assert not visible[k]
+        if visible.any():
+            err = np.linalg.norm(uv[visible] - truth[visible], axis=1)
+            assert err.max() < 0.3, (n, k, err)
+        named += int(visible.sum())
+    # Not vacuous: the others are mostly still found and named.
+    assert named >= (n - 1) * n // 2
+    plant.set_layout(5)
