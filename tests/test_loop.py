@@ -385,6 +385,15 @@ def test_unreachable_goal_keeps_the_previous_one():
     s = loop.step()
     assert "out of the arm's reach" in s.message
     np.testing.assert_array_equal(s.xi_d["left"], before)
+    # The parameters say what the loop does: they snap back to the goal it kept.
+    assert (
+        (s.params.distance_m, s.params.tilt_deg)
+        == (1.0, 8.0)
+        == (
+            loop.params.distance_m,
+            loop.params.tilt_deg,
+        )
+    )
 
 
 def test_figures_and_bench_commands(tmp_path):

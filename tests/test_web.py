@@ -29,6 +29,9 @@ def wait_until(pred: Callable[[], bool], timeout: float = 15.0, what: str = "con
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
+_SENTINELS = iter(np.round(np.arange(1.05, 2.0, 0.05), 2).tolist())
+
+
 def in_range(p: Params) -> bool:
     for name, spec in SPECS.items():
         v = getattr(p, name)
@@ -136,7 +139,7 @@ def test_readouts_move_after_the_loop_runs(app):
     assert not np.array_equal(img, snap.images["left"])
 
 
-def test_ui_thread_pushes_images_at_15_fps_or_more(app):
+def test_ui_thread_keeps_pushing_images(app):
     r = app.session.rates
     n0, t0 = r.images, time.perf_counter()
     time.sleep(2.0)
@@ -194,7 +197,23 @@ def test_out_of_range_numbers_are_clamped_and_the_widget_snaps(app, client):
 )
 def test_garbage_is_refused_and_the_loop_stays_in_range(app, client, name, bad):
     before = getattr(app.loop.params, name)
+    sentinel = next(_SENTINELS)  # a tilt no other test uses, so it is a real change
     client.send_gui_update(uuid_of(app, name), value=bad)
+    # A good value sent after the bad one (by a second client: viser may drop a connection
+    # whose message it cannot decode): once it has arrived, the bad one was handled.
+    from vsdemo.web.loadtest import WireClient
+
+    other = WireClient(app.port)
+    try:
+        tilt = uuid_of(app, "tilt_deg")
+
+        def sentinel_arrived() -> bool:  # resent until the new client is registered
+            other.send_gui_update(tilt, value=sentinel)
+            return app.loop.params.tilt_deg == sentinel
+
+        wait_until(sentinel_arrived, 10, "the sentinel tilt")
+    finally:
+        other.close()
     handle = app.session.controls[name].handle
     control = app.session.controls[name]
     # Whatever the client sent, the widget ends up showing the loop's value again ...
@@ -203,7 +222,6 @@ def test_garbage_is_refused_and_the_loop_stays_in_range(app, client, name, bad):
         5,
         f"{name} widget to show the loop's value",
     )
-    time.sleep(0.2)  # (a wrong value would have reached the loop by now)
     # ... and the loop never left its range, nor changed.
     assert getattr(app.loop.params, name) == before
     assert in_range(app.loop.params)
@@ -324,3 +342,35 @@ def test_a_loop_exception_shows_in_the_ui_and_reset_recovers(app, monkeypatch):
     loop.reset()
     wait_until(lambda: "servo amplifier fault" not in s.headline.content, 10, "recovery")
     assert loop.running
+
+
+def test_scene_nodes_are_a_fixed_pool(app, client):
+    # Changing layouts and goals only moves nodes and toggles visibility: no node is added,
+    # and viser's message buffer does not grow with the changes.
+    server = app.server
+    wait_until(lambda: app.loop.snapshot() is not None, 5, "a snapshot")
+    nodes0 = len(server.scene._handle_from_node_name)
+    for marks, tilt in [(3, 2.0), (4, -5.0), (5, 10.0), (3, 3.9), (5, 8.0)] * 2:
+        client.send_gui_update(uuid_of(app, "marks"), value=str(marks))
+        client.send_gui_update(uuid_of(app, "tilt_deg"), value=tilt)
+        wait_until(lambda m=marks, t=tilt: app.loop.params.marks == m, 5, "marks")
+        wait_until(lambda t=tilt: app.loop.params.tilt_deg == t, 5, "tilt")
+        wait_until(lambda m=marks: app.loop.snapshot().params.marks == m, 5, "a new snapshot")
+    time.sleep(0.3)
+    assert len(server.scene._handle_from_node_name) == nodes0
+
+
+def test_marks_lost_shows_in_the_ui_and_the_arm_holds(app):
+    loop, s = app.loop, app.session
+    loop.pause()
+    wait_until(lambda: loop.snapshot().status == "paused", 5, "pause")
+    plant = loop.plant
+    q = plant.q.copy()
+    q[plant.obj_idx[0]] += 0.5  # swing the plate out of both images
+    plant.reset(q)
+    loop.resume()
+    wait_until(lambda: "marks lost" in s.headline.content, 10, "'marks lost' in the UI")
+    snap = loop.snapshot()
+    assert snap.status == "marks lost" and not snap.qdot_cmd.any()
+    loop.reset()
+    wait_until(lambda: "marks lost" not in s.headline.content, 10, "tracking again")

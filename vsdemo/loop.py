@@ -251,10 +251,11 @@ class ServoLoop:
             view = desired_view(self.plant, self.plant.q, p)
             if view.reachable or p.marks != old.marks or p.features != old.features:
                 self._view = view
-            else:
+            else:  # the arm cannot get there: keep the goal, and say so in the parameters too
+                self._params = replace(p, tilt_deg=old.tilt_deg, distance_m=old.distance_m)
                 self._say(
                     f"tilt {p.tilt_deg:.2f}° at {p.distance_m:.2f} m is out of the arm's reach; "
-                    "keeping the previous goal"
+                    f"kept {old.tilt_deg:.2f}° at {old.distance_m:.2f} m"
                 )
 
     def _reset(self) -> None:

@@ -97,7 +97,10 @@ uses the Jacobian at the *current* pose (so depth matters). Move **camera distan
 **Watch.** Eq. (6) needs each mark's depth Z. Stereo triangulates it from both images at
 every frame, so its J is the exact one wherever the camera is: the response is the same as
 with `true`. `desired` freezes Z at the goal: while the camera is still 200 mm off in
-depth, J's translation columns are wrong by a quarter and the path and timing change.
+depth, J's translation columns are wrong by a quarter. Here the effect is real but small
+(measured: 5 mm reached after 1.78 s instead of 1.65 s, 24 mm instead of 20 mm of error
+after 1 s), because depths vary only about ±20 % in this workspace; the paper's point
+grows with the distance from the goal.
 With the paper's law `transpose-desired`, J_d is computed once at the goal and the depth
 of the current view never enters: all three choices give the same response. Try it.
 """,
@@ -120,7 +123,8 @@ of the current view never enters: all three choices give the same response. Try 
 toward 0° (straight). There ᶜJ_ARM loses rank, and J = L·ᶜJ_ARM (eq. 5) with it:
 β_min(J) falls while β_min(L), the image part alone, keeps *rising*
 as the plate grows in the image. The marks are fine, the robot is not. Below about
-0.73 m the goal is out of reach and the status says so. This is why the paper keeps the
+0.73 m the goal is out of reach: the slider snaps back to the last reachable goal and the
+status says so. This is why the paper keeps the
 motion inside a non-singular operation region M_θ (eq. 3).
 """,
             setup={

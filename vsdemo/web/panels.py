@@ -32,7 +32,10 @@ GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
 
 #: Short explanations shown on hover.
 HINTS: dict[str, str] = {
-    "gain": "K in θ̇ = −K·z. Transpose laws decay at K·σᵢ², pinv laws at K.",
+    "gain": (
+        "k, in 1/s. Transpose laws use the constant K = k(J_dᵀJ_d + μ²I)⁻¹: each direction of "
+        "J decays at k·σᵢ²/(σᵢ² + μ²), the weakest slowest. Pinv laws decay at k."
+    ),
     "law": "transpose-desired is the paper's law θ̇ = −K·J_dᵀ(ξ − ξ_d) (eqs. 15–16).",
     "depth": "Depth Z of each mark in eq. (6): triangulated, frozen at the goal, or exact.",
     "marks": "The plates of Fig. 3: triangle, square, square plus a mark on a 60 mm post.",
@@ -447,7 +450,14 @@ class Plots:
         if x is None or y is None or yl is None or rng is None or len(x) < 2:
             return
         lo, hi = rng
-        tilt = float(np.clip(tilt, x[0], x[-1]))
+        marks, distance, features = self._key
+        if not x[0] <= tilt <= x[-1]:  # off the reachable curve: no cursor, no made-up value
+            self.sweep.data = (x, y, yl, np.full(len(x), lo - 10.0))
+            self.sweep.title = (
+                f"log₁₀ β_min at the goal vs tilt: {marks} marks, {distance:.2f} m "
+                f"({features}); now {tilt:+.2f}°: out of reach"
+            )
+            return
         i = int(np.searchsorted(x, tilt))
         X = np.insert(x, i, [tilt] * 3)
         Y = np.insert(y, i, [np.interp(tilt, x, y)] * 3)
@@ -455,7 +465,6 @@ class Plots:
         now = np.full(len(X), lo - 10.0)
         now[i + 1] = hi
         self.sweep.data = (X, Y, YL, now)
-        marks, distance, features = self._key
         self.sweep.title = (
             f"log₁₀ β_min at the goal vs tilt: {marks} marks, {distance:.2f} m "
             f"({features}); now {tilt:+.2f}°: β_min(J_d) = {10 ** Y[i]:.2g}"

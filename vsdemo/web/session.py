@@ -40,6 +40,8 @@ log = logging.getLogger(__name__)
 TRAIL_S = 3.0
 #: The tilt grid of the β_min-vs-tilt curve: fine enough to resolve the cylinder's notches.
 SWEEP_TILTS = np.round(np.arange(SPECS["tilt_deg"].lo, SPECS["tilt_deg"].hi + 1e-9, 0.1), 3)
+#: Seconds the sweep's inputs (marks, distance, features) must hold before it is recomputed.
+SWEEP_DEBOUNCE_S = 0.5
 NOTICE_S = 6.0
 PAUSE_LABEL, RESUME_LABEL = "Pause", "Resume"
 
@@ -77,6 +79,7 @@ class Session:
         self._sweep_fn = sweep
         self._sweep_pool = cf.ThreadPoolExecutor(1, thread_name_prefix="vsdemo-sweep")
         self._sweep_key: tuple | None = None
+        self._sweep_seen: tuple[tuple | None, float] = (None, 0.0)
         self._sweep_future: cf.Future | None = None
         self._sweep_future_key: tuple | None = None
         self._last_snap: tm.Telemetry | None = None
@@ -166,8 +169,8 @@ class Session:
             "resets the loop; then follow **Do** and look for **Watch**."
         )
         buttons = []
-        for lesson in lessons_mod.lessons(distance_m):
-            with gui.add_folder(lesson.title, expand_by_default=lesson is not None):
+        for i, lesson in enumerate(lessons_mod.lessons(distance_m)):
+            with gui.add_folder(lesson.title, expand_by_default=i == 0):
                 gui.add_markdown(lesson.markdown.strip())
                 btn = gui.add_button(f"Set up: {lesson.title.split('·')[1].strip()}")
                 btn.on_click(self._guarded(lambda _e, les=lesson: self.start_lesson(les)))
@@ -193,7 +196,7 @@ class Session:
                 return
             self.apply(name)
 
-        return on_update
+        return self._guarded(on_update)
 
     def apply(self, name: str, raw: Any = None) -> Params:
         """Send one control's value (``raw``, or the handle's latest) through ``loop.set``.
@@ -214,20 +217,26 @@ class Session:
                 got = getattr(params, name)
                 if not _same(got, value):
                     self.notify(f"{control.spec.label} clamped to {got}")
-            self._show(params)
+            self._show(params, force=(name,))  # snap this widget to what the loop took
             return params
 
     def apply_params(self, **changes: Any) -> Params:
         """Several parameters at once through ``loop.set`` (lessons, scripts, tests)."""
         with self._set_lock:
             params = self.loop.set(**changes)
-            self._show(params)
+            self._show(params, force=tuple(changes))
             return params
 
-    def _show(self, params: Params) -> None:
-        """Make every widget show ``params`` (caller holds the set lock)."""
+    def _show(self, params: Params, force: tuple[str, ...] = ()) -> None:
+        """Make the widgets show ``params`` (caller holds the set lock).
+
+        Only widgets whose loop value changed since the last show, plus ``force``, are
+        written: rewriting the others could overwrite a client's newer value whose callback
+        has not run yet, and that change would be lost.
+        """
         for name, control in self.controls.items():
-            control.show(getattr(params, name))
+            if name in force or getattr(params, name) != getattr(self._shown, name):
+                control.show(getattr(params, name))
         self._shown = params
 
     def notify(self, text: str) -> None:
@@ -335,7 +344,13 @@ class Session:
         if self._sweep_fn is None:
             return
         key = (int(params.marks), round(float(params.distance_m), 3), str(params.features))
-        if key != self._sweep_key and self._sweep_future is None:
+        # Debounce: a sweep costs ~0.2 s of CPU, so wait until the key has held for a moment
+        # (a client changing marks or distance many times a second must not starve the loop).
+        now = time.monotonic()
+        if key != self._sweep_seen[0]:
+            self._sweep_seen = (key, now)
+        settled = now - self._sweep_seen[1] >= SWEEP_DEBOUNCE_S
+        if key != self._sweep_key and self._sweep_future is None and settled:
             self._sweep_key = key
             self._sweep_future_key = key
             self.plots.sweep_pending(key)
@@ -350,6 +365,7 @@ class Session:
             except Exception as exc:
                 log.exception("tilt sweep failed")
                 self.notify(f"tilt sweep failed: {exc}")
+                self.plots.sweep.title = "β_min at the goal vs tilt: failed (see the log)"
             else:
                 assert self._sweep_future_key is not None
                 with self.server.atomic():
