@@ -199,21 +199,13 @@ def test_garbage_is_refused_and_the_loop_stays_in_range(app, client, name, bad):
     before = getattr(app.loop.params, name)
     sentinel = next(_SENTINELS)  # a tilt no other test uses, so it is a real change
     client.send_gui_update(uuid_of(app, name), value=bad)
-    # A good value sent after the bad one (by a second client: viser may drop a connection
-    # whose message it cannot decode): once it has arrived, the bad one was handled.
-    from vsdemo.web.loadtest import WireClient
-
-    other = WireClient(app.port)
-    try:
-        tilt = uuid_of(app, "tilt_deg")
-
-        def sentinel_arrived() -> bool:  # resent until the new client is registered
-            other.send_gui_update(tilt, value=sentinel)
-            return app.loop.params.tilt_deg == sentinel
-
-        wait_until(sentinel_arrived, 10, "the sentinel tilt")
-    finally:
-        other.close()
+    # A good value sent after the bad one: once it has arrived, viser has received the bad
+    # one too (its callbacks run in a thread pool, so the bad one may still be running; a
+    # late refusal cannot change the loop either).
+    tilt = uuid_of(app, "tilt_deg")
+    client.send_gui_update(tilt, value=sentinel)
+    wait_until(lambda: app.loop.params.tilt_deg == sentinel, 10, "the sentinel tilt")
+    time.sleep(0.2)
     handle = app.session.controls[name].handle
     control = app.session.controls[name]
     # Whatever the client sent, the widget ends up showing the loop's value again ...
