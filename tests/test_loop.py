@@ -401,7 +401,7 @@ def test_figures_and_bench_commands(tmp_path):
 
     r = run_cli("figures", "--out", str(tmp_path), "--duration", "2")
     assert r.returncode == 0, r.stderr
-    for name in ("image_plane.png", "error_3d.png", "beta_min_tilt.png"):
+    for name in ("image_plane.png", "error_3d.png", "beta_min_tilt.png", "law_comparison.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     b = run_bench(seconds=0.2, repeats=3)
     assert set(b["stages_ms"]) >= {"render_both_cameras", "detect_both_images", "triangulate"}
@@ -419,3 +419,14 @@ def test_rendering_failure_falls_back_to_the_analytic_camera(monkeypatch):
     s = loop.step()
     assert s.params.camera == "analytic" and "EGL_BAD_DISPLAY" in s.message
     assert s.status in (tm.TRACKING, tm.CONVERGED) and s.images["left"].shape == (240, 320, 3)
+
+
+def test_transpose_law_filters_noise_that_pinv_passes_on():
+    # Holding the goal under 0.3 px of noise: the pseudo-inverse passes noise to the pose
+    # scaled by ER, while the transpose law's weak directions are too slow to follow it.
+    from vsdemo.experiments import noise_jitter
+
+    pinv = noise_jitter(Params(marks=3, law="pinv-current", noise_px=0.3))
+    transpose = noise_jitter(Params(marks=3, law="transpose-desired", noise_px=0.3))
+    assert pinv > 3.0 * transpose
+    assert noise_jitter(Params(marks=3, law="pinv-current", noise_px=0.0)) < 1e-6

@@ -135,6 +135,20 @@ def _run(
     return RunResult(summary, series)
 
 
+def noise_jitter(params: Params, seconds: float = 10.0, seed: int = 0) -> float:
+    """RMS 3D camera error (mm) when holding the goal under ``params.noise_px`` of image
+    noise, over the second half of ``seconds``: how much noise reaches the pose (eq. 12)."""
+    loop = ServoLoop(params=params, seed=seed, images=False)
+    try:
+        errs = [
+            loop.step().position_error_norm_mm for _ in range(round(seconds * params.vision_hz))
+        ]
+    finally:
+        loop.stop()
+    tail = np.asarray(errs[len(errs) // 2 :])
+    return float(np.sqrt(np.mean(tail**2)))
+
+
 @lru_cache(maxsize=4)
 def _sweep_plant(scene: str) -> Plant:
     # A plant of its own: Pinocchio data is not shared with a running loop's thread.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
@@ -10,14 +11,25 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .experiments import SETTLE_MM, STEP_AT_S, cylinder_angle_deg, run_experiment, tilt_sweep
+from .experiments import (
+    SETTLE_MM,
+    STEP_AT_S,
+    cylinder_angle_deg,
+    noise_jitter,
+    run_experiment,
+    tilt_sweep,
+)
 from .params import Params
 
 MARKS = (3, 4, 5)
 
 
 def make_figures(out: Path, camera: str = "analytic", duration: float = 30.0) -> list[Path]:
-    """Run the vertical step for 3, 4 and 5 marks and write the figures; returns their paths."""
+    """Run the vertical step for 3, 4 and 5 marks and write the figures; returns their paths.
+
+    image_plane.png (Figs. 5–7), error_3d.png (Figs. 8–10), beta_min_tilt.png (Fig. 2 and
+    eq. 14 along the tilt) and law_comparison.png (speed against accuracy, eq. 12).
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs = {
@@ -74,7 +86,34 @@ def make_figures(out: Path, camera: str = "analytic", duration: float = 30.0) ->
     ax.set_title("β_min against tilt; dashed: the singular cylinder")
     ax.legend()
     paths.append(_save(fig, out / "beta_min_tilt.png"))
+    paths.append(_law_comparison(out, camera, duration))
     return paths
+
+
+def _law_comparison(out: Path, camera: str, duration: float, noise_px: float = 0.3) -> Path:
+    """Speed or accuracy: settle time without noise, and steady 3D jitter with noise, for the
+    paper's transpose law and the pseudo-inverse, against ER = 1/β_min (eq. 12)."""
+    laws = ("transpose-desired", "pinv-current")
+    settle, jitter = {}, {}
+    for law in laws:
+        for n in MARKS:
+            p = Params(marks=n, law=law, camera=camera)
+            s = run_experiment("vertical-step", p, duration=duration).summary["settle_time_s"]
+            settle[law, n] = np.nan if s is None else s
+            jitter[law, n] = noise_jitter(replace(p, noise_px=noise_px), min(duration, 10.0))
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    x = np.arange(len(MARKS))
+    for k, law in enumerate(laws):
+        a1.bar(x + 0.38 * k, [settle[law, n] for n in MARKS], 0.36, label=law)
+        a2.bar(x + 0.38 * k, [jitter[law, n] for n in MARKS], 0.36, label=law)
+    for ax in (a1, a2):
+        ax.set_xticks(x + 0.19, [f"{n} marks" for n in MARKS])
+        ax.legend()
+    a1.set_ylabel(f"settle time to 5 mm [s]  (no bar: not in {duration:g} s)")
+    a1.set_title("speed: transpose is slow where β_min is small")
+    a2.set_ylabel(f"3D error holding the goal, {noise_px} px noise, RMS [mm]")
+    a2.set_title("accuracy: noise reaches the pose scaled by ER = 1/β_min")
+    return _save(fig, out / "law_comparison.png")
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
