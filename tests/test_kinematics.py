@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from vsdemo.camera import D_CV
+from vsdemo.camera import R_world_cv_from_mujoco
 from vsdemo.kinematics import Kinematics
 from vsdemo.marks import mark_radii, plate_marks
 
@@ -70,7 +70,7 @@ def test_jacobian_and_pose_match_mujoco(scene):
             np.testing.assert_allclose(p_pin, d.site_xpos[sid], atol=1e-10)
             # the OpenCV site is the MuJoCo camera turned by D = diag(1, -1, -1)
             cid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, cam)
-            np.testing.assert_allclose(R, d.cam_xmat[cid].reshape(3, 3) @ D_CV, atol=1e-10)
+            np.testing.assert_allclose(R, R_world_cv_from_mujoco(d.cam_xmat[cid]), atol=1e-10)
             np.testing.assert_allclose(d.cam_xpos[cid], d.site_xpos[sid], atol=1e-12)
         pid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "plate")
         R_p, p_p = kin.plate_pose(q)

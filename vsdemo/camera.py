@@ -68,12 +68,6 @@ def rodrigues(w: ArrayLike) -> Array:
     return np.eye(3) + np.sin(theta) / theta * W + (1 - np.cos(theta)) / theta**2 * (W @ W)
 
 
-def rot_z(angle: float) -> Array:
-    """A rotation about +z by ``angle`` radians."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)) -> Array:
     """The OpenCV camera rotation in the world for a camera at ``eye`` looking at ``target``.
 

@@ -76,8 +76,11 @@ def beta_min(J: ArrayLike) -> float:
 
 def sensitivity(J: ArrayLike) -> float:
     """ER = sup ‖Δθ‖/‖Δξ‖ = 1/β_min (eq. 12); inf when J is rank deficient."""
-    b = beta_min(J)
+    J = np.asarray(J, dtype=float)
+    if J.shape[0] < J.shape[1]:
+        return float("inf")
     s = singular_values(J)
+    b = float(s[-1])
     if not np.isfinite(b) or b <= 1e-12 * max(float(s[0]), 1e-300):
         return float("inf")
     return 1.0 / b

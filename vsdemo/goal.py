@@ -41,7 +41,7 @@ def stacked_jacobian(
     L = [image_jacobian(xi[cam], Z[cam], plant.K) / f for cam in cams]
     J = stack(L, [kin.camera_jacobian(q, cam) for cam in cams])
     # The image rows as twists of the first camera: the rig is rigid (eq. 13 across cameras).
-    to_first = [np.eye(6)] + [twist_transform(*kin.stereo_extrinsics(q))] * (len(cams) - 1)
+    to_first = [np.eye(6)] + [twist_transform(*kin.stereo_extrinsics())] * (len(cams) - 1)
     return J, stack(L, to_first)
 
 

@@ -46,6 +46,7 @@ class Kinematics:
         self.model = pin.buildModelFromMJCF(str(path))
         self.data = self.model.createData()
         self._fk_q: Array | None = None
+        self._extrinsics: tuple[Array, Array] | None = None
         m = self.model
         self.nq = m.nq
         self.nv = m.nv
@@ -112,8 +113,14 @@ class Kinematics:
         return J[:, self.cam_idx].copy()
 
     def stereo_extrinsics(self, q: ArrayLike | None = None) -> tuple[Array, Array]:
-        """Pose (R_lr, p_lr) of the right camera in the left camera frame (rigid: constant)."""
-        q = self.q_nominal if q is None else q
+        """Pose (R_lr, p_lr) of the right camera in the left camera frame.
+
+        The rig is rigid, so without q the pose at the nominal q is computed once and reused.
+        """
+        if q is None:
+            if self._extrinsics is None:
+                self._extrinsics = self.stereo_extrinsics(self.q_nominal)
+            return self._extrinsics
         Rl, pl = self.camera_pose(q, "left")
         Rr, pr = self.camera_pose(q, "right")
         return Rl.T @ Rr, Rl.T @ (pr - pl)

@@ -5,7 +5,7 @@ UI all read, so a value is validated and clamped in one place, server-side.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 from .control import LAWS
@@ -73,9 +73,6 @@ class Params:
     def __post_init__(self) -> None:
         if self.gain is None:
             object.__setattr__(self, "gain", default_gain(self.law))
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
 
 
 class ParamError(ValueError):

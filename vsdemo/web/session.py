@@ -52,11 +52,6 @@ class Rates:
 
     ticks: int = 0
     images: int = 0
-    started: float = 0.0
-
-    def per_second(self) -> dict[str, float]:
-        dt = max(time.perf_counter() - self.started, 1e-9)
-        return {"ui_hz": self.ticks / dt, "image_fps": self.images / dt}
 
 
 class Session:
@@ -85,7 +80,7 @@ class Session:
         self._last_snap: tm.Telemetry | None = None
         self._last_html = ("", "")
         self._marked_tilt: float | None = None
-        self.rates = Rates(started=time.perf_counter())
+        self.rates = Rates()
 
         params: Params = loop.params
         self._shown = params  # what the GUI last showed of the loop's parameters
